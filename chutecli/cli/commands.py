@@ -7,7 +7,7 @@ from pathlib import Path
 
 import click
 
-from chutecli.cli.main import case_argument, cli, domain_errors, out_option
+from chutecli.cli.main import case_argument, cases_argument, cli, domain_errors, out_option
 
 log = logging.getLogger("chutecli")
 
@@ -264,3 +264,92 @@ def compare(cases: tuple[Path, ...], out: Path, dem_dirs: tuple[str, ...], run_d
     for f in files:
         log.info("wrote %s", f)
     click.echo(f"report {out / 'report.html'}")
+
+
+@cli.command()
+@cases_argument
+@out_option
+@click.option("--dem", "dem_dirs", multiple=True, metavar="DIR",
+              help="DEM result of each case, in order, as the baseline simulation (repeat once per case). "
+                   "Default: Roberts' model and the discharge trajectory.")
+@click.option("--effect", "effects", multiple=True, metavar="NAME",
+              help="Only these candidate effects (repeatable). Default: the whole library.")
+@click.option("--confirm-dem", is_flag=True,
+              help="Re-run DEM of every case with the chosen effect switched on and show before and after.")
+@click.option("--np", "n_procs", default=1, show_default=True, type=click.IntRange(1), help="MPI processes for --confirm-dem.")
+@click.option("--engine", default=None, help="LIGGGHTS executable for --confirm-dem (default: $CHUTE_LIGGGHTS, then PATH).")
+@click.option("--overwrite", is_flag=True, help="Let --confirm-dem replace earlier DEM runs in OUT.")
+@domain_errors
+def diagnose(cases: tuple[Path, ...], out: Path, dem_dirs: tuple[str, ...], effects: tuple[str, ...],
+             confirm_dem: bool, n_procs: int, engine: str | None, overwrite: bool) -> None:
+    """Locate where simulation and recordings part, name the physics left out, fit it.
+
+    Uses every zone and operating point the CASES' recordings cover, jointly: an error
+    model per bin, a scan for the mismatch (family-wise p-value), the library of
+    candidate effects (air_drag, wall_friction, rolling_resistance, belt_slip,
+    cohesion, stream_depth) fitted on the analytic surrogates, and a verdict from
+    likelihood-ratio test, BIC, physical range and a held-out check. Reads only the
+    case files, their recordings and the given DEM results.
+
+    Writes OUT/diagnosis.json, OUT/report.html (the comparison report with a diagnosis
+    section), residual and profile plots, and prints a plain-language summary.
+
+    Example: chute diagnose cases/uow_hood_2mps_5tph.yaml cases/uow_hood_2mps_28tph.yaml --out out/diagnosis
+    """
+    from chutecli.analysis.comparison import compare_operating_point
+    from chutecli.analysis.dem_tables import read_dem_results
+    from chutecli.analysis.diagnosis import diagnose as run_diagnosis
+    from chutecli.analysis.diagnosis import operating_points
+    from chutecli.analysis.effects import EFFECTS
+    from chutecli.report.diagnosis import diagnosis_plots, diagnosis_section, write_diagnosis
+    from chutecli.report.html import write_report
+    from chutecli.spec.loader import load_case
+    from chutecli.spec.recordings import load_recordings
+
+    unknown = [e for e in effects if e not in EFFECTS]
+    if unknown:
+        raise click.BadParameter(f"unknown effect {unknown[0]!r} (known: {', '.join(EFFECTS)})", param_hint="--effect")
+    if dem_dirs and len(dem_dirs) != len(cases):
+        raise click.UsageError(f"--dem is given {len(dem_dirs)} time(s) for {len(cases)} case(s): give it once per case")
+    loaded = [load_case(c) for c in cases]
+    recordings = [load_recordings(c) for c in loaded]
+    dems = [read_dem_results(Path(d)) for d in dem_dirs] or [None] * len(loaded)
+    ops = operating_points(loaded, recordings, dems)
+    result = run_diagnosis(ops, list(effects) or None)
+
+    confirmation = None
+    if confirm_dem:
+        if result.chosen() is None:
+            click.echo("no single effect chosen: nothing to confirm with DEM", err=True)
+        else:
+            from chutecli.analysis.confirm import confirm_with_dem
+            from chutecli.analysis.dem_reduce import reduce_run
+            from chutecli.dem.engine import EngineProfile
+            from chutecli.dem.run import run_dem
+            from chutecli.report.outputs import write_dem_outputs
+
+            profile = EngineProfile.find(engine, n_procs=n_procs)
+
+            def run(case, directory):
+                click.echo(f"running DEM for {case.name} in {directory} ...", err=True)
+                run_dem(case, directory, profile, overwrite=overwrite)
+
+            chosen = result.chosen()
+            confirmation = confirm_with_dem(result, chosen.effect, chosen.value, out, run,
+                                            lambda directory: write_dem_outputs(reduce_run(directory)))
+
+    plots = diagnosis_plots(result)
+    section = diagnosis_section(result, plots, confirmation)
+    files = write_diagnosis(result, out, plots, confirmation)
+    compared = [compare_operating_point(i, case, recs, (), dem)
+                for i, (case, recs, dem) in enumerate(zip(loaded, recordings, dems), start=1)]
+    files += write_report(compared, out, section)
+    for line in result.summary_lines:
+        click.echo(line)
+    if confirmation:
+        for r in confirmation["rows"]:
+            click.echo(f"  DEM with {confirmation['effect']}: {r['operating_point']} {r['zone']}: RMSE "
+                       f"{r['rmse_before']:.3f} -> {r['rmse_after']:.3f} (RMS z {r['z_rms_before']:.2f} -> {r['z_rms_after']:.2f})")
+    for f in files:
+        log.info("wrote %s", f)
+    click.echo(f"verdict {result.verdict}; report {out / 'report.html'}")

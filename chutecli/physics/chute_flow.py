@@ -698,6 +698,7 @@ def arc_flow(
     terminal_velocity_mps: float | None = None,
     theta_eval_deg: ArrayLike | None = None,
     enforce_contact: bool = True,
+    adhesive_stress_pa: float = 0.0,
     g: float = G,
 ) -> ArcFlow:
     r"""Stream flow around a hood or spoon arc, mu_E evaluated along the flow.
@@ -719,6 +720,13 @@ def arc_flow(
     drag terms are the along-path deceleration :math:`g v^2/v_t^2` of a stream
     whose particles fall at terminal speed v_t [derived, [3]_; the extension
     suggested in [2]_ section 7.3].
+
+    An adhesive stress :math:`\sigma_a` between stream and liner adds to the wall
+    pressure: the extra wall shear :math:`\mu_w\sigma_a` on a stream of depth H
+    retards it by :math:`a_c = \mu_w\sigma_a/(\rho_b H) = \mu_w\sigma_a B v/Q_m`
+    (hood: :math:`+2Ra_c` in du/dθ, spoon: :math:`-2Ra_c`), and holds it on the
+    surface while :math:`N/m + \sigma_a/(\rho_b H) \ge 0` [reconstructed: the
+    Korzen-type adhesion of the discharge model carried onto the liner].
 
     The flow ends early, and the result says why, when
 
@@ -770,6 +778,9 @@ def arc_flow(
         integrating the same equation through N < 0 (as the closed forms do,
         where the friction term then has the wrong sign) and only report the
         first loss of contact.
+    adhesive_stress_pa : float, optional
+        Adhesive stress between stream and liner sigma_a [Pa], >= 0 (0: a
+        free-flowing solid); needs mass_flow_kgs > 0.
     g : float, optional
         Gravitational acceleration [m/s^2], > 0.
 
@@ -814,6 +825,11 @@ def arc_flow(
     drag = 0.0
     if terminal_velocity_mps is not None:
         drag = 1.0 / _positive("terminal_velocity_mps", terminal_velocity_mps) ** 2
+    sigma_a = _non_negative("adhesive_stress_pa", adhesive_stress_pa)
+    if sigma_a > 0.0 and q <= 0.0:
+        raise ValueError("adhesive_stress_pa > 0 needs mass_flow_kgs > 0 (the stream depth)")
+    # adhesive pull per unit mass over speed: sigma_a / (rho_b H v) = sigma_a B / Q_m
+    adhesion_per_v = (lambda b: sigma_a * b / q) if sigma_a > 0.0 else (lambda b: 0.0)
     width = _width_function(width_m)
     mu_of = _mu_function(mu_w, kv, q, rho, equivalent_friction)
     theta_extra = np.empty(0)
@@ -824,18 +840,22 @@ def arc_flow(
     u_stall = STALL_SPEED_MPS**2
 
     def normal(theta: float, u: float) -> float:
-        # wall reaction per unit mass: centripetal need minus gravity's outward pull
-        return u / radius - sign * g * math.sin(theta)
+        # wall reaction per unit mass: centripetal need minus gravity's outward pull,
+        # plus the adhesive pull that holds the stream on the liner
+        v = math.sqrt(max(u, u_stall))
+        return u / radius - sign * g * math.sin(theta) + adhesion_per_v(width(math.degrees(theta))) * v
 
     def rhs(theta: float, y: NDArray[np.float64]) -> list[float]:
         u = y[0]
         v = math.sqrt(max(u, u_stall))  # the stall event ends the run before u < u_stall
-        mu = mu_of(v, width(math.degrees(theta)))
+        b = width(math.degrees(theta))
+        mu = mu_of(v, b)
         s, c = math.sin(theta), math.cos(theta)
+        retard = 2.0 * radius * mu_w * adhesion_per_v(b) * v
         if sign > 0.0:
-            du = 2.0 * mu * u - 2.0 * gR * (c + mu * s) + 2.0 * gR * drag * u
+            du = 2.0 * mu * u - 2.0 * gR * (c + mu * s) + 2.0 * gR * drag * u + retard
         else:
-            du = 2.0 * gR * (c - mu * s) - 2.0 * mu * u - 2.0 * gR * drag * u
+            du = 2.0 * gR * (c - mu * s) - 2.0 * mu * u - 2.0 * gR * drag * u - retard
         return [du]
 
     def contact_event(theta, y):

@@ -12,7 +12,8 @@ Two models, in the pulley frame of [1]_ (x along travel, z up):
       \qquad k = g / v_t^2
 
   integrated with a fixed-step classical Runge-Kutta (RK4) scheme on all
-  launches at once. Source tag: the equations are [reconstructed] (Korzen
+  launches at once, and sampled at the requested times by cubic Hermite
+  interpolation between the steps. Source tag: the equations are [reconstructed] (Korzen
   [2]_ not seen; [1]_), the integration is [derived] and checked against
   ``scipy.integrate.solve_ivp`` and the check values of [1]_.
 
@@ -189,17 +190,36 @@ def fly_states(
     td = tt[drag]
     state = (x0[drag], z0[drag], vx0[drag], vz0[drag])
     h_cap = _step_cap(kd, state[2], state[3], g, max_step_s)
-    t_prev = np.zeros(td.shape[0])
+    # RK4 on its own uniform grid, then cubic Hermite interpolation to the requested
+    # times (positions with the velocities as slopes, velocities with the
+    # accelerations): densely sampled paths cost as many steps as the flight needs,
+    # not one per sample, at an interpolation error O(h^4) far below RK4's own.
+    t_end = float(td.max())
+    m = max(1, int(np.ceil(t_end / h_cap - 1e-9)))
+    if m > _MAX_STEPS:
+        raise ValueError(f"flight of {t_end:g} s needs more than {_MAX_STEPS} steps")
+    h = t_end / m if t_end > 0 else 0.0
+    grid = [state]
+    for _ in range(m):
+        state = _rk4(*state, h, kd, g)
+        grid.append(state)
+    gx, gz, gvx, gvz = (np.stack([st[i] for st in grid], axis=1) for i in range(4))  # (rows, m + 1)
+    gax, gaz = _accel(gvx, gvz, kd[:, None], g)
     out = [np.empty_like(td) for _ in range(4)]
-    for j in range(td.shape[1]):
-        dt = td[:, j] - t_prev
-        m = max(1, int(np.ceil(dt.max() / h_cap - 1e-9)))
-        h = dt / m
-        for _ in range(m):
-            state = _rk4(*state, h, kd, g)
-        for o, s in zip(out, state):
-            o[:, j] = s
-        t_prev = td[:, j]
+    rows = np.arange(td.shape[0])[:, None]
+    if h == 0.0:
+        for o, a in zip(out, (gx, gz, gvx, gvz)):
+            o[:] = a[:, :1]
+    else:
+        k_lo = np.clip(np.floor(td / h).astype(int), 0, m - 1)
+        s_ = td / h - k_lo
+        h00 = 2 * s_**3 - 3 * s_**2 + 1
+        h10 = s_**3 - 2 * s_**2 + s_
+        h01 = -2 * s_**3 + 3 * s_**2
+        h11 = s_**3 - s_**2
+        for o, val, slope in zip(out, (gx, gz, gvx, gvz), (gvx, gvz, gax, gaz)):
+            o[:] = (h00 * val[rows, k_lo] + h10 * h * slope[rows, k_lo]
+                    + h01 * val[rows, k_lo + 1] + h11 * h * slope[rows, k_lo + 1])
     x[drag], z[drag], vx[drag], vz[drag] = out
     return x, z, vx, vz
 

@@ -9,6 +9,7 @@ than dropped silently.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 from typing import Optional
@@ -18,6 +19,7 @@ import pandas as pd
 
 from chutecli.errors import CaseError
 from chutecli.physics.burden import BurdenProfile, burden_profile
+from chutecli.physics.discharge import release
 from chutecli.physics.terminal_velocity import terminal_velocity
 from chutecli.physics.trajectory_methods import (
     STREAMS,
@@ -42,9 +44,14 @@ def burden(case: Case) -> BurdenProfile:
     fc = case.feed_conveyor
     area = fc.mass_flow_kgs / (case.material.bulk_density_kgm3 * fc.belt_speed_mps)
     try:
-        return burden_profile(area, fc.belt_width_m, fc.trough_angle_deg, fc.surcharge_angle_deg, fc.centre_roll_fraction)
+        return _burden_profile(area, fc.belt_width_m, fc.trough_angle_deg, fc.surcharge_angle_deg, fc.centre_roll_fraction)
     except ValueError as exc:
         raise CaseError(case.source or "<case>", "feed_conveyor", str(exc)) from None
+
+
+# The profile is a root-find over polygon areas and is asked for several times per
+# prediction (width, launch, depth): the diagnosis makes hundreds of predictions.
+_burden_profile = functools.lru_cache(maxsize=256)(burden_profile)
 
 
 def material_terminal_velocity(case: Case) -> float:
@@ -94,11 +101,33 @@ def operating_point(case: Case) -> OperatingPoint:
     )
 
 
+def stream_launches(case: Case) -> dict[str, tuple[float, float, float, float]]:
+    """Launch state (x0, z0, vx0, vz0) of the lower, centroid and upper streams.
+
+    The per-layer discharge test of :data:`CHUTE_FLOW_METHOD` (each layer at its own
+    radius with the rigid-rotation speed), plus the case's adhesive stress, which holds
+    each layer on the belt like extra weight (``a = sigma_a / (rho_b g h)`` in
+    :func:`chutecli.physics.discharge.release`) [reconstructed]; with no adhesion this
+    is exactly ``cema_6``.
+    """
+    op = operating_point(case)
+    fc = case.feed_conveyor
+    b = burden(case)
+    r_b = fc.belt_radius_m
+    a = float(np.asarray(op.adhesion_ratio()).reshape(-1)[0])
+    if a >= 1.0:
+        raise CaseError(case.source or "<case>", "material.adhesive_stress_pa",
+                        f"adhesion holds the burden on the belt (ratio {a:.2f} >= 1): it never leaves the pulley")
+    out = {}
+    for stream, r in zip(STREAMS, (r_b, r_b + b.centroid_height_m, r_b + b.height_m)):
+        lo = release(r, fc.belt_speed_mps * r / r_b, fc.inclination_deg, adhesion_ratio=a)
+        out[stream] = (float(lo.x0), float(lo.z0), float(lo.vx0), float(lo.vz0))
+    return out
+
+
 def stream_launch(case: Case, stream: str = "centroid") -> tuple[float, float, float, float]:
     """Launch position and velocity (x0, z0, vx0, vz0) of one stream for the chute-flow model."""
-    s = launch_summary(CHUTE_FLOW_METHOD, operating_point(case))[stream]
-    speed, angle = float(s["launch_speed_mps"]), math.radians(float(s["launch_angle_deg"]))
-    return float(s["x0_m"]), float(s["z0_m"]), speed * math.cos(angle), speed * math.sin(angle)
+    return stream_launches(case)[stream]
 
 
 def z_end(case: Case) -> float:

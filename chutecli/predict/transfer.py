@@ -283,7 +283,7 @@ def _flow_on(case: Case, kind: str, theta0: float, v0: float, source: str, v_bef
             kind, arc.radius_m, theta_in, arc.theta_end_deg, v_in, wall, case.chute_flow.k_v,
             case.feed_conveyor.mass_flow_kgs, case.material.bulk_density_kgm3, width,
             equivalent_friction=case.chute_flow.equivalent_friction, terminal_velocity_mps=drag,
-            theta_eval_deg=extra_theta,
+            theta_eval_deg=extra_theta, adhesive_stress_pa=case.material.adhesive_stress_pa,
         )
         pieces.append(res)
         if res.ended != "left_surface":

@@ -18,6 +18,7 @@ import re
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
+from typing import Optional
 
 import jinja2
 import numpy as np
@@ -188,8 +189,12 @@ def _safe_name(text: str) -> str:
     return re.sub(r"[^A-Za-z0-9_.-]+", "_", text).strip("_") or "case"
 
 
-def write_report(ops: list[OperatingPointComparison], out: Path) -> list[Path]:
-    """Write report.html, the plots (PNG), the tables (CSV) and summary.json into ``out``."""
+def write_report(ops: list[OperatingPointComparison], out: Path, diagnosis: Optional[dict] = None) -> list[Path]:
+    """Write report.html, the plots (PNG), the tables (CSV) and summary.json into ``out``.
+
+    ``diagnosis`` is the section of :func:`chutecli.report.diagnosis.diagnosis_section`
+    (``chute diagnose``), shown after the summary; its plots count with the others.
+    """
     from chutecli import __version__
 
     out.mkdir(parents=True, exist_ok=True)
@@ -247,7 +252,8 @@ def write_report(ops: list[OperatingPointComparison], out: Path) -> list[Path]:
                    "(a range-based estimate, not a measured standard deviation).")
     html = _environment().get_template(TEMPLATE).render(
         version=__version__, cases=sections, summary=_cells(all_rows, summary_cols), spread_note=spread_note,
-        n_plots=sum(len(s["plots"]) for s in sections),
+        n_plots=sum(len(s["plots"]) for s in sections) + (len(diagnosis["plots"]) if diagnosis else 0),
+        diagnosis=diagnosis,
     )
     files.append(write_json(out / "summary.json", {"cases": summary_cases, "comparison": all_rows,
                                                    "spread_note": spread_note}))

@@ -507,3 +507,39 @@ def test_impact_speed():
 def test_out_of_range_arguments_raise(call):
     with pytest.raises(ValueError):
         call()
+
+
+@pytest.mark.parametrize("kind, th0, th1, v0", [("hood", 60.0, 0.0, 3.0), ("spoon", 15.0, 80.0, 3.0)])
+@pytest.mark.parametrize("sigma", [0.0, 5.0, 20.0])
+def test_adhesion_against_time_domain_integration(kind, th0, th1, v0, sigma):
+    # independent formulation: state (theta, v) against time, wall shear
+    # mu_E N/m + mu_w sigma_a / (rho_b H); tolerance 1e-6 relative (both integrators
+    # run at 1e-10)
+    R, mu_w, kv, Q, rho, B = 0.66, 0.282, 0.4, 1.389, 514.5, 0.151
+    sign = 1.0 if kind == "hood" else -1.0
+
+    def rhs(t, y):
+        th, v = y
+        H = Q / (rho * B * v)
+        mu_e = mu_w * (1 + kv * H / B)
+        normal = v * v / R - sign * G * math.sin(th)
+        along = G * math.cos(th)  # gravity along the flow on both surfaces
+        return [-sign * v / R, along - mu_e * normal - mu_w * sigma / (rho * H)]
+
+    def reached(t, y):
+        return sign * (y[0] - math.radians(th1))
+
+    reached.terminal = True
+    sol = solve_ivp(rhs, (0, 5), [math.radians(th0), v0], rtol=1e-10, atol=1e-12, events=reached)
+    expected = sol.y_events[0][0][1]
+    res = arc_flow(kind, R, th0, th1, v0, mu_w, kv, Q, rho, B, adhesive_stress_pa=sigma)
+    assert res.ended == "exit"
+    assert res.end_speed_mps == pytest.approx(expected, rel=1e-6)
+
+
+def test_adhesion_slows_the_stream_and_keeps_it_on_the_hood():
+    args = ("hood", 0.66, 47.0, 0.0, 2.1, 0.282, 0.4, 1.389, 514.5, 0.151)
+    free = arc_flow(*args)
+    held = arc_flow(*args, adhesive_stress_pa=5.0)
+    assert free.ended == "left_surface"  # 2.1 m/s at 47 deg on 0.66 m: v^2 < gR sin(theta)
+    assert held.ended == "exit" and held.end_theta_deg == 0.0

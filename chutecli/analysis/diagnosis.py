@@ -1,0 +1,760 @@
+"""Find where a simulation and its recordings part, name the physics left out, fit it.
+
+The diagnosis reads **only** the case files and their recordings (plus, when given,
+DEM results that were made from those same case files).  Every operating point and
+every zone (trajectory envelope, hood, spoon) the recordings cover is used jointly.
+
+1. **Error model** (:mod:`chutecli.analysis.uncertainty`): per bin the recording's
+   standard error, the simulation's own and a floor for rig-to-rig scatter.
+2. **Locate** (:mod:`chutecli.analysis.scan`): a scan over runs of adjacent bins in each
+   zone with a family-wise p-value; plus a global chi-square test for mismatches that
+   change sign from bin to bin.
+3. **Candidates** (:data:`chutecli.analysis.effects.EFFECTS`): each effect's one
+   parameter is fitted jointly over all operating points and zones on the analytic
+   surrogates (Roberts' chute flow, the discharge test and free flight).  With a DEM
+   baseline the surrogate supplies only the *change* the effect makes, added to the
+   DEM's own prediction.
+4. **Decide**: likelihood-ratio test (chi-bar-squared when the null is on the
+   parameter's bound), BIC, the fitted value inside its physical range and off the
+   search bounds, and a held-out check (leave one zone or operating point out).
+   Effects whose fits the data cannot tell apart are reported together as ambiguous,
+   with the measurement that would separate them.
+5. The chosen effect's fitted model is what :mod:`chutecli.report.diagnosis` plots
+   against the baseline; ``chute diagnose --confirm-dem`` re-runs DEM with it.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass, field
+from types import SimpleNamespace
+from typing import Callable, Optional
+
+import numpy as np
+import pandas as pd
+from scipy import optimize, stats
+
+from chutecli.analysis import uncertainty as unc
+from chutecli.analysis.comparison import RecordedTable, model_at, recorded_tables
+from chutecli.analysis.dem_tables import DemTables
+from chutecli.analysis.effects import EFFECTS, Effect
+from chutecli.analysis.scan import scan, window_p_value
+from chutecli.errors import CaseError
+from chutecli.spec.model import Case
+from chutecli.spec.overrides import with_overrides
+from chutecli.tables import Envelope, VelocityTable
+
+log = logging.getLogger("chutecli")
+
+#: Significance level of every test of the diagnosis.
+ALPHA = 0.05
+#: Fits whose chi-square differ by less than this are not told apart (a BIC difference
+#: below 2 is "not worth more than a bare mention", Kass & Raftery 1995).
+AMBIGUITY_DCHI2 = 2.0
+#: An augmented model must lower BIC by at least this much ("positive" evidence).
+EVIDENCE_DBIC = -2.0
+#: A fitted value within this share of the search range of an end is "at the bound".
+AT_BOUND_SHARE = 0.01
+#: Grid of each effect's first, coarse fit.
+GRID_POINTS = 13
+#: chi-square contribution of a bin the fitted model does not reach (the stream left
+#: the surface or stalled before it): a 5-sigma miss.
+UNCOVERED_PENALTY = 25.0
+#: Critical chi-square change of a 95 % profile interval (one parameter).
+INTERVAL_DCHI2 = float(stats.chi2.ppf(0.95, 1))
+
+ZONES = ("trajectory", "hood", "spoon")
+
+
+# ----------------------------------------------------------------------------- inputs
+@dataclass
+class OperatingPointData:
+    """One case (operating point), its recordings and, optionally, its DEM result."""
+
+    index: int
+    case: Case
+    recorded: list[RecordedTable]
+    dem: Optional[DemTables] = None
+
+    @property
+    def label(self) -> str:
+        return self.case.name
+
+
+def operating_points(cases: list[Case], recordings: list[list], dem: list[Optional[DemTables]]) -> list[OperatingPointData]:
+    out = []
+    for i, (case, recs, d) in enumerate(zip(cases, recordings, dem)):
+        tables, notes = recorded_tables(case, recs)
+        for note in notes:
+            log.info("%s", note)
+        out.append(OperatingPointData(i, case, tables, d))
+    return out
+
+
+# ------------------------------------------------------------------- surrogate models
+def analytic_values(case: Case, requests: dict[tuple[str, str], np.ndarray]) -> dict[tuple[str, str], np.ndarray]:
+    """The analytic models' values at the requested positions; NaN where they do not reach.
+
+    ``requests`` maps (zone, quantity) to positions: hood/spoon ``speed`` at angles [deg],
+    trajectory ``z_lower``/``z_upper`` at x [m].  A case the models cannot follow (the
+    stream misses the hood) gives NaN everywhere.
+    """
+    from chutecli.predict.transfer import free_flight, predict_flow
+    from chutecli.predict.trajectory import material_terminal_velocity, stream_launches
+
+    out = {key: np.full(np.shape(pos), np.nan) for key, pos in requests.items()}
+    zones = {zone for zone, _ in requests}
+    # Only the part of the chain the recordings need: nothing downstream changes upstream.
+    trim = {"receiving_conveyor": None}
+    if "spoon" not in zones:
+        trim["spoon"] = None
+    case = case.model_copy(update=trim)
+    try:
+        if zones & {"hood", "spoon"}:
+            extra = [SimpleNamespace(zone=zone, data=SimpleNamespace(theta_deg=pos))
+                     for (zone, _), pos in requests.items() if zone in ("hood", "spoon")]
+            flow = predict_flow(case, extra)
+            for (zone, quantity), pos in requests.items():
+                z = getattr(flow, zone, None) if zone in ("hood", "spoon") else None
+                if z is not None:
+                    out[(zone, quantity)] = model_at(z.theta_deg, z.v_mps, pos)
+        if any(zone == "trajectory" for zone, _ in requests):
+            drag = material_terminal_velocity(case) if case.chute_flow.air_drag else None
+            launches = stream_launches(case)
+            for (zone, quantity), pos in requests.items():
+                if zone != "trajectory":
+                    continue
+                stream = "lower" if quantity == "z_lower" else "upper"
+                path = free_flight(*launches[stream], drag)
+                out[(zone, quantity)] = model_at(path.x_m, path.z_m, pos)
+    except (CaseError, ValueError) as exc:
+        log.debug("surrogate not evaluated for %s: %s", case.name, exc)
+    return out
+
+
+# ----------------------------------------------------------------------- observations
+def _velocity_rows(op: OperatingPointData, zone: str, table: VelocityTable) -> pd.DataFrame:
+    ok = table.valid
+    se, source = unc.recorded_speed_se(table.v_std_mps, table.v_min_mps, table.v_max_mps, table.n)
+    frame = pd.DataFrame({
+        "op": op.index, "zone": zone, "quantity": "speed", "position": table.theta_deg[ok],
+        "observed": table.v_avg_mps[ok], "se_rec": se[ok], "se_rec_source": source[ok], "n": table.n[ok],
+    })
+    # flow order: a hood runs towards decreasing angle, a spoon towards increasing
+    return frame.sort_values("position", ascending=(zone != "hood"), kind="stable")
+
+
+def _envelope_rows(op: OperatingPointData, env: Envelope) -> list[pd.DataFrame]:
+    rows = []
+    for quantity, values in (("z_lower", env.z_lower_m), ("z_upper", env.z_upper_m)):
+        ok = np.isfinite(values)
+        rows.append(pd.DataFrame({
+            "op": op.index, "zone": "trajectory", "quantity": quantity, "position": env.x_m[ok],
+            "observed": values[ok], "se_rec": np.nan, "se_rec_source": "grid floor", "n": np.nan,
+        }).sort_values("position", kind="stable"))
+    return rows
+
+
+def _dem_values(dem: DemTables, zone: str, quantity: str, pos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    if zone in ("hood", "spoon"):
+        t = dem.tables.get(zone)
+        if t is None:
+            return np.full(pos.shape, np.nan), np.full(pos.shape, np.nan)
+        ok = t.valid
+        se = unc.dem_speed_se(t.v_std_mps[ok], t.n[ok])
+        return model_at(t.theta_deg[ok], t.v_avg_mps[ok], pos), model_at(t.theta_deg[ok], se, pos)
+    env = dem.envelope
+    if env is None:
+        return np.full(pos.shape, np.nan), np.full(pos.shape, np.nan)
+    values = env.z_lower_m if quantity == "z_lower" else env.z_upper_m
+    return model_at(env.x_m, values, pos), np.zeros(pos.shape)
+
+
+def build_observations(ops: list[OperatingPointData]) -> tuple[pd.DataFrame, list[str]]:
+    """Every compared bin with its error model and baseline prediction.
+
+    Columns: op, zone, quantity, position, observed, se_rec, se_rec_source, n,
+    baseline, se_sim, floor, sigma, sequence (one per op, zone and quantity, in flow
+    order).  Bins the baseline does not reach are left out and noted.
+    """
+    notes: list[str] = []
+    parts = []
+    for op in ops:
+        frames = []
+        for rec in op.recorded:
+            if isinstance(rec.data, VelocityTable):
+                if getattr(op.case, rec.zone, None) is None:
+                    notes.append(f"{op.label}: {rec.label} is a {rec.zone} recording but the case has no {rec.zone}")
+                    continue
+                frames.append(_velocity_rows(op, rec.zone, rec.data))
+            elif isinstance(rec.data, Envelope):
+                frames.extend(_envelope_rows(op, rec.data))
+        if not frames:
+            notes.append(f"{op.label}: no recordings to diagnose")
+            continue
+        frame = pd.concat(frames, ignore_index=True)
+        requests = {key: g.position.to_numpy(float) for key, g in frame.groupby(["zone", "quantity"], sort=False)}
+        if op.dem is not None:
+            base = {}
+            se_sim = {}
+            for key, pos in requests.items():
+                base[key], se_sim[key] = _dem_values(op.dem, *key, pos)
+        else:
+            base = analytic_values(op.case, requests)
+            se_sim = {key: np.zeros(np.shape(pos)) for key, pos in requests.items()}
+        frame["baseline"] = np.nan
+        frame["se_sim"] = np.nan
+        for key, g in frame.groupby(["zone", "quantity"], sort=False):
+            frame.loc[g.index, "baseline"] = base[key]
+            frame.loc[g.index, "se_sim"] = se_sim[key]
+        parts.append(frame)
+    if not parts:
+        raise CaseError(ops[0].case.source if ops else "<case>", "recordings",
+                        "no recording the diagnosis can compare (it needs hood/spoon speeds or a trajectory envelope)")
+    obs = pd.concat(parts, ignore_index=True)
+    missing = ~np.isfinite(obs.baseline)
+    if missing.any():
+        for (op, zone), g in obs[missing].groupby(["op", "zone"]):
+            notes.append(f"{ops[op].label}: {len(g)} {zone} bin(s) lie outside the baseline simulation and are left out")
+        obs = obs[~missing].reset_index(drop=True)
+    speed = obs.quantity == "speed"
+    obs["floor"] = np.where(speed, unc.speed_floor(obs.observed), unc.ENVELOPE_FLOOR_M)
+    obs["sigma"] = unc.total_sigma(obs.se_rec, obs.se_sim, obs.floor)
+    obs["sequence"] = obs.groupby(["op", "zone", "quantity"], sort=False).ngroup()
+    return obs, notes
+
+
+# --------------------------------------------------------------------------- models
+class Predictor:
+    """Predictions of the baseline augmented by one or more effects, for every bin."""
+
+    def __init__(self, ops: list[OperatingPointData], obs: pd.DataFrame):
+        self.ops = ops
+        self.obs = obs
+        self._requests = {
+            op.index: {key: g.position.to_numpy(float) for key, g in obs[obs.op == op.index].groupby(["zone", "quantity"], sort=False)}
+            for op in ops
+        }
+        self._index = {
+            op.index: {key: g.index.to_numpy() for key, g in obs[obs.op == op.index].groupby(["zone", "quantity"], sort=False)}
+            for op in ops
+        }
+        self._null_surrogate: dict[int, dict] = {}
+        self.evaluations = 0
+
+    def _surrogate(self, op: OperatingPointData, overrides: dict) -> dict:
+        self.evaluations += 1
+        try:
+            case = with_overrides(op.case, overrides) if overrides else op.case
+        except CaseError as exc:  # a value the case model refuses: the model cannot be evaluated there
+            log.debug("%s", exc)
+            return {key: np.full(np.shape(pos), np.nan) for key, pos in self._requests[op.index].items()}
+        return analytic_values(case, self._requests[op.index])
+
+    def __call__(self, effects: dict[str, float]) -> np.ndarray:
+        """Predicted value of every bin (NaN where the model does not reach)."""
+        pred = np.full(len(self.obs), np.nan)
+        for op in self.ops:
+            if op.index not in self._requests or not self._requests[op.index]:
+                continue
+            overrides: dict = {}
+            for name, value in effects.items():
+                overrides.update(EFFECTS[name].surrogate(op.case, value))
+            values = self._surrogate(op, overrides)
+            if op.dem is not None:
+                # DEM baseline: the surrogate gives only the change the effect makes
+                if op.index not in self._null_surrogate:
+                    self._null_surrogate[op.index] = self._surrogate(op, {})
+                null = self._null_surrogate[op.index]
+                for key, idx in self._index[op.index].items():
+                    pred[idx] = self.obs.baseline.to_numpy()[idx] + (values[key] - null[key])
+            else:
+                for key, idx in self._index[op.index].items():
+                    pred[idx] = values[key]
+        return pred
+
+
+def chi_square(obs: pd.DataFrame, pred: np.ndarray, mask: Optional[np.ndarray] = None) -> float:
+    z = (obs.observed.to_numpy() - pred) / obs.sigma.to_numpy()
+    contrib = np.where(np.isfinite(z), z**2, UNCOVERED_PENALTY)
+    if mask is not None:
+        contrib = contrib[mask]
+    return float(np.sum(contrib))
+
+
+def standardised(obs: pd.DataFrame, pred: np.ndarray) -> np.ndarray:
+    return (obs.observed.to_numpy() - pred) / obs.sigma.to_numpy()
+
+
+# ------------------------------------------------------------------------ one effect
+@dataclass
+class EffectFit:
+    effect: str
+    parameter: str
+    unit: str
+    applicable: bool
+    reason: Optional[str] = None
+    null_value: float = math.nan
+    value: float = math.nan
+    interval: tuple[float, float] = (math.nan, math.nan)
+    physical_range: tuple[float, float] = (math.nan, math.nan)
+    search_range: tuple[float, float] = (math.nan, math.nan)
+    range_basis: str = ""
+    chi2: float = math.nan
+    delta_chi2: float = math.nan
+    p_value: float = math.nan
+    delta_bic: float = math.nan
+    in_range: bool = False
+    at_bound: bool = False
+    heldout_scheme: str = ""
+    heldout_rmse_before: float = math.nan
+    heldout_rmse_after: float = math.nan
+    heldout_rmse_mps_before: float = math.nan
+    heldout_rmse_mps_after: float = math.nan
+    accepted: bool = False
+    rejected_because: list[str] = field(default_factory=list)
+    meaning: str = ""
+    #: the value and interval in the quantity an engineer quotes (air drag: terminal velocity)
+    shown_name: str = ""
+    shown_value: float = math.nan
+    shown_interval: tuple[float, float] = (math.nan, math.nan)
+    #: every (value, chi2) evaluated, for the profile plot
+    profile: list[tuple[float, float]] = field(default_factory=list)
+    prediction: Optional[np.ndarray] = None
+
+    def as_dict(self) -> dict:
+        d = {k: v for k, v in self.__dict__.items() if k not in ("prediction", "profile")}
+        d["interval"] = list(self.interval)
+        d["range"] = list(self.physical_range)
+        d.pop("physical_range")
+        d["search_range"] = list(self.search_range)
+        d["shown_interval"] = sorted(self.shown_interval) if self.shown_name else list(self.shown_interval)
+        d["profile"] = [list(p) for p in self.profile]
+        return d
+
+
+def _heldout_groups(obs: pd.DataFrame) -> tuple[str, list[np.ndarray]]:
+    keys = obs.op.astype(str) + ":" + obs.zone
+    groups = [np.flatnonzero(keys.to_numpy() == k) for k in pd.unique(keys)]
+    if len(groups) >= 2:
+        return "leave one zone of one operating point out", groups
+    idx = np.arange(len(obs))
+    return "alternate bins (one zone only: an interpolation check)", [idx[0::2], idx[1::2]]
+
+
+def _rmse(values: np.ndarray) -> float:
+    v = values[np.isfinite(values)]
+    return float(np.sqrt(np.mean(v**2))) if v.size else math.nan
+
+
+def fit_effect(effect: Effect, predictor: Predictor, obs: pd.DataFrame, chi2_base: float,
+               base_pred: np.ndarray) -> EffectFit:
+    """Fit one effect's parameter over every bin; test, range-check and hold out."""
+    cases = [op.case for op in predictor.ops]
+    reasons = [r for r in (effect.inapplicable(c) for c in cases) if r]
+    fit = EffectFit(effect.name, effect.parameter, effect.unit, applicable=not reasons,
+                    reason="; ".join(sorted(set(reasons))) or None, range_basis=effect.range_basis)
+    if reasons:
+        return fit
+    case0 = cases[0]
+    lo, hi = effect.search_range(case0)
+    x0 = effect.null(case0)
+    fit.null_value, fit.search_range, fit.physical_range = x0, (lo, hi), effect.physical_range(case0)
+    evaluated: dict[float, np.ndarray] = {}
+
+    def predict(x: float) -> np.ndarray:
+        x = float(min(max(x, lo), hi))
+        if x not in evaluated:
+            evaluated[x] = predictor({effect.name: x})
+        return evaluated[x]
+
+    def chi2_at(x: float, mask=None) -> float:
+        return chi_square(obs, predict(x), mask)
+
+    evaluated[float(x0)] = base_pred if predictor.ops[0].dem is None else predict(x0)
+    grid = np.unique(np.r_[np.linspace(lo, hi, GRID_POINTS), x0])
+    values = np.array([chi2_at(x) for x in grid])
+    k = int(np.argmin(values))
+    a, b = grid[max(k - 1, 0)], grid[min(k + 1, grid.size - 1)]
+    res = optimize.minimize_scalar(chi2_at, bounds=(a, b), method="bounded",
+                                   options={"xatol": 1e-4 * (hi - lo)})
+    x_hat = float(res.x) if res.fun <= values[k] else float(grid[k])
+    chi2_hat = chi2_at(x_hat)
+    fit.value, fit.chi2 = x_hat, chi2_hat
+    fit.prediction = predict(x_hat)
+
+    # 95 % profile interval: where chi2 rises by INTERVAL_DCHI2 on either side
+    target = chi2_hat + INTERVAL_DCHI2
+
+    def edge(towards: float) -> float:
+        if chi2_at(towards) <= target:
+            return towards
+        return float(optimize.brentq(lambda x: chi2_at(x) - target, x_hat, towards, xtol=1e-3 * (hi - lo)))
+
+    try:
+        fit.interval = (edge(lo), edge(hi))
+    except ValueError:
+        fit.interval = (math.nan, math.nan)
+
+    fit.delta_chi2 = max(chi2_base - chi2_hat, 0.0)
+    p = float(stats.chi2.sf(fit.delta_chi2, 1))
+    fit.p_value = 0.5 * p if effect.null_on_bound(case0) else p  # chi-bar-squared on a bound
+    n = len(obs)
+    fit.delta_bic = -fit.delta_chi2 + math.log(n)
+    plo, phi = fit.physical_range
+    fit.in_range = plo - 1e-9 <= x_hat <= phi + 1e-9
+    share = AT_BOUND_SHARE * (hi - lo)
+    fit.at_bound = (x_hat - lo < share and not math.isclose(lo, x0)) or (hi - x_hat < share and not math.isclose(hi, x0))
+
+    # held out: fit on the other groups (over the values already evaluated), predict this one
+    scheme, groups = _heldout_groups(obs)
+    fit.heldout_scheme = scheme
+    xs = sorted(evaluated)
+    z_before, z_after, e_before, e_after = [], [], [], []
+    speed = (obs.quantity == "speed").to_numpy()
+    for g in groups:
+        train = np.ones(len(obs), dtype=bool)
+        train[g] = False
+        if not train.any():
+            continue
+        best = min(xs, key=lambda x: chi_square(obs, evaluated[x], train))
+        pred_g = evaluated[best][g]
+        z_before.append(standardised(obs, base_pred)[g])
+        z_after.append(standardised(obs, evaluated[best])[g])
+        sp = speed[g]
+        e_before.append((obs.observed.to_numpy()[g] - base_pred[g])[sp])
+        e_after.append((obs.observed.to_numpy()[g] - pred_g)[sp])
+    if z_before:
+        fit.heldout_rmse_before = _rmse(np.concatenate(z_before))
+        fit.heldout_rmse_after = _rmse(np.concatenate(z_after))
+        fit.heldout_rmse_mps_before = _rmse(np.concatenate(e_before))
+        fit.heldout_rmse_mps_after = _rmse(np.concatenate(e_after))
+    fit.profile = sorted((float(x), chi_square(obs, p_)) for x, p_ in evaluated.items())
+    fit.meaning = effect.meaning(case0, x_hat)
+    fit.shown_name = effect.display_name or f"{effect.parameter} [{effect.unit}]"
+    fit.shown_value = effect.shown(case0, x_hat)
+    fit.shown_interval = tuple(sorted(effect.shown(case0, v) for v in fit.interval))
+    return fit
+
+
+def judge(fit: EffectFit, n_candidates: int) -> None:
+    """Accept or reject a fitted effect, saying why."""
+    why = []
+    if not fit.applicable:
+        why.append(f"does not apply ({fit.reason})")
+    else:
+        if not fit.p_value < ALPHA / max(n_candidates, 1):
+            why.append(f"no significant improvement (p = {fit.p_value:.3g}, Bonferroni level {ALPHA / max(n_candidates, 1):.3g})")
+        if not fit.delta_bic <= EVIDENCE_DBIC:
+            why.append(f"BIC not lowered enough (delta BIC {fit.delta_bic:+.1f})")
+        if not fit.in_range:
+            why.append(f"{fit.parameter} = {fit.value:.4g} outside its physical range {fit.physical_range[0]:.4g}-{fit.physical_range[1]:.4g}")
+        if fit.at_bound:
+            why.append(f"{fit.parameter} stuck at its search bound")
+        if not (fit.heldout_rmse_after < fit.heldout_rmse_before):
+            why.append("does not predict held-out bins better")
+    fit.rejected_because = why
+    fit.accepted = not why
+
+
+# ---------------------------------------------------------------------------- result
+@dataclass
+class Mismatch:
+    op: int
+    operating_point: str
+    zone: str
+    quantity: str
+    start: float
+    end: float
+    unit: str
+    p_value: float
+    direction: str
+    mean_standardised_residual: float
+    bins: int
+
+    def as_dict(self) -> dict:
+        return dict(self.__dict__)
+
+
+@dataclass
+class Diagnosis:
+    ops: list[OperatingPointData]
+    obs: pd.DataFrame
+    baseline: str
+    notes: list[str]
+    chi2_base: float
+    global_p: float
+    scan_p: float
+    windows: list[Mismatch]
+    significant: bool
+    fits: dict[str, EffectFit]
+    verdict: str
+    explained: bool
+    indistinguishable: list[list[str]]
+    separating: dict
+    joint: Optional[dict]
+    base_prediction: np.ndarray
+    screening_s: float = math.nan
+    summary_lines: list[str] = field(default_factory=list)
+
+    @property
+    def mismatch(self) -> list[Mismatch]:
+        return [w for w in self.windows if w.p_value < ALPHA]
+
+    def chosen(self) -> Optional[EffectFit]:
+        return self.fits.get(self.verdict)
+
+    def as_dict(self) -> dict:
+        return {
+            "verdict": self.verdict,
+            "explained": self.explained,
+            "baseline": self.baseline,
+            "mismatch": [m.as_dict() for m in self.mismatch],
+            "scan": [w.as_dict() for w in self.windows],
+            "candidates": [f.as_dict() for f in self.fits.values()],
+            "indistinguishable": self.indistinguishable,
+            "separating_measurement": self.separating,
+            "joint": self.joint,
+            "tests": {
+                "bins": int(len(self.obs)),
+                "chi2_baseline": self.chi2_base,
+                "global_p_value": self.global_p,
+                "scan_p_value": self.scan_p,
+                "significant_mismatch": self.significant,
+                "alpha": ALPHA,
+            },
+            "error_model": {
+                "speed_floor_mps": unc.SPEED_FLOOR_MPS,
+                "speed_floor_share": unc.SPEED_FLOOR_SHARE,
+                "envelope_floor_m": unc.ENVELOPE_FLOOR_M,
+                "dem_samples_per_particle": unc.DEM_SAMPLES_PER_PARTICLE,
+            },
+            "operating_points": [{"index": op.index, "label": op.label, "case": op.case.source,
+                                  "dem": str(op.dem.directory) if op.dem else None} for op in self.ops],
+            "notes": self.notes,
+            "screening_s": self.screening_s,
+            "summary": self.summary_lines,
+        }
+
+    def bins_frame(self) -> pd.DataFrame:
+        """Every bin: observed, baseline, fitted (chosen effect), residuals."""
+        f = self.obs.copy()
+        f["operating_point"] = [self.ops[i].label for i in f.op]
+        f["baseline_prediction"] = self.base_prediction
+        f["z_baseline"] = standardised(self.obs, self.base_prediction)
+        chosen = self.chosen()
+        if chosen is not None and chosen.prediction is not None:
+            f["fitted_prediction"] = chosen.prediction
+            f["z_fitted"] = standardised(self.obs, chosen.prediction)
+        return f
+
+
+def _unit(zone: str) -> str:
+    return "deg" if zone in ("hood", "spoon") else "m"
+
+
+def locate(ops: list[OperatingPointData], obs: pd.DataFrame, pred: np.ndarray) -> tuple[list[Mismatch], float, float]:
+    """Scan windows per sequence (family-wise p) and the global chi-square test."""
+    z = standardised(obs, pred)
+    seqs, meta = [], []
+    for s, g in obs.groupby("sequence", sort=True):
+        idx = g.index.to_numpy()
+        seqs.append(z[idx])
+        meta.append(g)
+    windows, p_scan, null = scan(seqs)
+    out = []
+    for w in windows:
+        g = meta[w.sequence]
+        pos = g.position.to_numpy()
+        zone = str(g.zone.iloc[0])
+        op = int(g.op.iloc[0])
+        # z = (recorded - simulated)/sigma: negative means the simulation is faster / higher
+        if g.quantity.iloc[0] == "speed":
+            direction = "simulation too fast" if w.mean_z < 0 else "simulation too slow"
+        else:
+            direction = "simulated stream too high" if w.mean_z < 0 else "simulated stream too low"
+        out.append(Mismatch(op, ops[op].label, zone, str(g.quantity.iloc[0]), float(pos[w.start]),
+                            float(pos[w.stop - 1]), _unit(zone), window_p_value(w.score, null), direction,
+                            float(w.mean_z), int(w.stop - w.start)))
+    chi2 = float(np.sum(np.where(np.isfinite(z), z**2, UNCOVERED_PENALTY)))
+    p_global = float(stats.chi2.sf(chi2, len(obs)))
+    return out, p_scan, p_global
+
+
+def _joint_fit(predictor: Predictor, obs: pd.DataFrame, a: EffectFit, b: EffectFit) -> dict:
+    lo = np.array([a.search_range[0], b.search_range[0]])
+    hi = np.array([a.search_range[1], b.search_range[1]])
+
+    def f(x):
+        x = np.clip(x, lo, hi)
+        return chi_square(obs, predictor({a.effect: float(x[0]), b.effect: float(x[1])}))
+
+    # from the better single fit with the other effect absent: the joint fit can
+    # then only improve on the best single effect
+    start = np.array([a.value, b.null_value])
+    res = optimize.minimize(f, start, method="Nelder-Mead",
+                            options={"xatol": 1e-3, "fatol": 1e-2, "maxfev": 60,
+                                     "initial_simplex": [start, start + [0.1 * (hi[0] - lo[0]), 0],
+                                                         start + [0, 0.1 * (hi[1] - lo[1])]]})
+    x = np.clip(res.x, lo, hi)
+    chi2 = float(min(res.fun, a.chi2))
+    if res.fun > a.chi2:
+        x = start
+    best_single = min(a.chi2, b.chi2)
+    d = max(best_single - chi2, 0.0)
+    return {
+        "effects": [a.effect, b.effect],
+        "values": [float(x[0]), float(x[1])],
+        "chi2": chi2,
+        "delta_chi2_vs_best_single": d,
+        "p_value_vs_best_single": float(stats.chi2.sf(d, 1)),
+        "delta_bic_vs_best_single": -d + math.log(len(obs)),
+    }
+
+
+#: Measurements the diagnosis can propose to separate effects it cannot tell apart,
+#: each a change to the case (the same rig, measured differently).
+SEPARATING_MEASUREMENTS: dict[str, Callable[[Case], dict]] = {
+    "a second feed rate (3x)": lambda c: {"feed_conveyor.feed_rate_tph": 3 * c.feed_conveyor.feed_rate_tph},
+    "a second belt speed (1.5x)": lambda c: {"feed_conveyor.belt_speed_mps": 1.5 * c.feed_conveyor.belt_speed_mps},
+    "a trajectory envelope": lambda c: {},
+}
+
+
+def separating_measurement(ops: list[OperatingPointData], fits: list[EffectFit]) -> dict:
+    """The measurement whose predicted values differ most between the fitted rivals."""
+    case = ops[0].case
+    scores = {}
+    for name, change in SEPARATING_MEASUREMENTS.items():
+        try:
+            probe = with_overrides(case, change(case)) if change(case) else case
+        except CaseError:
+            continue
+        if name == "a trajectory envelope":
+            xs = np.linspace(0.05, 0.5, 10)
+            req = {("trajectory", "z_lower"): xs, ("trajectory", "z_upper"): xs}
+            floor = unc.ENVELOPE_FLOOR_M
+        else:
+            req = {}
+            for zone in ("hood", "spoon"):
+                arc = getattr(probe, zone)
+                if arc is not None:
+                    req[(zone, "speed")] = np.linspace(arc.theta_start_deg, arc.theta_end_deg, 14)
+            floor = unc.SPEED_FLOOR_MPS
+        preds = []
+        for fit in fits:
+            overrides = EFFECTS[fit.effect].surrogate(probe, fit.value)
+            try:
+                values = analytic_values(with_overrides(probe, overrides), req)
+            except CaseError:
+                values = {}
+            preds.append(np.concatenate([np.ravel(v) for v in values.values()]) if values else np.array([]))
+        if len(preds) < 2 or any(p.size == 0 for p in preds):
+            continue
+        diffs = [np.nanmax(np.abs(p - q)) for i, p in enumerate(preds) for q in preds[i + 1:]]
+        if diffs and all(np.isfinite(diffs)):
+            scores[name] = float(min(diffs) / floor)
+    if not scores:
+        return {}
+    best = max(scores, key=scores.get)
+    return {"measurement": best, "separation_in_floors": scores[best], "all": scores}
+
+
+def diagnose(ops: list[OperatingPointData], effects: Optional[list[str]] = None) -> Diagnosis:
+    """The whole diagnosis of one or more operating points (see the module docstring)."""
+    import time
+
+    t0 = time.perf_counter()
+    obs, notes = build_observations(ops)
+    baseline = "DEM" if all(op.dem is not None for op in ops) else "Roberts"
+    if any(op.dem is not None for op in ops) and baseline != "DEM":
+        raise CaseError(ops[0].case.source or "<case>", "--dem", "give a DEM result for every case or for none")
+    base_pred = obs.baseline.to_numpy().copy()
+    chi2_base = chi_square(obs, base_pred)
+    windows, p_scan, p_global = locate(ops, obs, base_pred)
+    significant = (p_scan < ALPHA / 2) or (p_global < ALPHA / 2)
+
+    predictor = Predictor(ops, obs)
+    names = effects or list(EFFECTS)
+    fits = {name: fit_effect(EFFECTS[name], predictor, obs, chi2_base, base_pred) for name in names}
+    n_applicable = sum(f.applicable for f in fits.values())
+    for f in fits.values():
+        judge(f, n_applicable)
+
+    accepted = sorted((f for f in fits.values() if f.accepted), key=lambda f: f.chi2)
+    indistinguishable: list[list[str]] = []
+    separating: dict = {}
+    explained = False
+    if not significant:
+        verdict = "none"
+    elif not accepted:
+        verdict = "ambiguous"
+    else:
+        best = accepted[0]
+        ties = [f for f in accepted if f.chi2 - best.chi2 < AMBIGUITY_DCHI2]
+        explained = True
+        if len(ties) > 1:
+            verdict = "ambiguous"
+            indistinguishable = [[f.effect for f in ties]]
+            separating = separating_measurement(ops, ties)
+        else:
+            verdict = best.effect
+    joint = None
+    ranked = sorted((f for f in fits.values() if f.applicable and np.isfinite(f.chi2)), key=lambda f: f.chi2)
+    if significant and len(ranked) >= 2:
+        joint = _joint_fit(predictor, obs, ranked[0], ranked[1])
+    result = Diagnosis(ops, obs, baseline, notes, chi2_base, p_global, p_scan, windows, significant, fits, verdict,
+                       explained, indistinguishable, separating, joint, base_pred)
+    result.screening_s = time.perf_counter() - t0
+    result.summary_lines = summarise(result)
+    return result
+
+
+# --------------------------------------------------------------------------- words
+def _where(m: Mismatch) -> str:
+    if m.unit == "deg":
+        return f"the {m.zone} from {m.start:.0f} to {m.end:.0f} deg"
+    return f"the trajectory's {m.quantity.replace('z_', '')} limit from x = {m.start:.2f} to {m.end:.2f} m"
+
+
+def summarise(d: Diagnosis) -> list[str]:
+    """The plain-language summary printed on the terminal."""
+    lines = []
+    sig = d.mismatch
+    base = f"{d.baseline} baseline, {len(d.obs)} bins over {len(d.ops)} operating point(s)"
+    if not d.significant:
+        lines.append(f"No significant mismatch ({base}; scan p = {d.scan_p:.2f}, chi-square p = {d.global_p:.2f}): verdict none.")
+    else:
+        if sig:
+            parts = [f"{_where(m)} at {m.operating_point} ({m.direction}, p = {m.p_value:.2g})" for m in sig]
+            lines.append("Mismatch: " + "; ".join(parts) + f" [{base}].")
+        else:
+            lines.append(f"Mismatch spread over the bins (chi-square p = {d.global_p:.2g}) [{base}].")
+        chosen = d.chosen()
+        if chosen is not None:
+            lo, hi = chosen.shown_interval
+            lines.append(f"Explained by {chosen.effect.replace('_', ' ')}: {chosen.meaning} "
+                         f"(95 % interval of the {chosen.shown_name}: {lo:.3g} to {hi:.3g}; "
+                         f"delta BIC {chosen.delta_bic:+.1f}, held-out RMSE {chosen.heldout_rmse_before:.2f} -> "
+                         f"{chosen.heldout_rmse_after:.2f} standard errors).")
+        elif d.indistinguishable:
+            group = d.indistinguishable[0]
+            lines.append("Ambiguous: " + " and ".join(g.replace("_", " ") for g in group)
+                         + " explain it equally well: " + "; ".join(d.fits[g].meaning for g in group) + ".")
+            if d.separating:
+                lines.append(f"A measurement that would separate them: {d.separating['measurement']} "
+                             f"(predictions differ by {d.separating['separation_in_floors']:.1f} error floors).")
+        else:
+            lines.append("No effect of the library explains it within its physical range: verdict ambiguous.")
+    for f in d.fits.values():
+        if f.effect == d.verdict or not f.applicable:
+            continue
+        if d.significant and f.rejected_because:
+            lines.append(f"  {f.effect.replace('_', ' ')} would need {f.meaning}: " + "; ".join(f.rejected_because) + ".")
+    if d.joint and d.significant:
+        j = d.joint
+        if j["p_value_vs_best_single"] < ALPHA and j["delta_bic_vs_best_single"] <= EVIDENCE_DBIC:
+            lines.append(f"  {j['effects'][0]} and {j['effects'][1]} together fit better still "
+                         f"(delta BIC {j['delta_bic_vs_best_single']:+.1f} against the best single effect).")
+    return lines

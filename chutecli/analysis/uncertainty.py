@@ -1,0 +1,88 @@
+"""How uncertain each compared bin is: the error model of the diagnosis.
+
+Per bin the residual (recording minus simulation) is judged against
+
+.. math::
+    \\sigma^2 = \\sigma_{rec}^2 + \\sigma_{sim}^2 + \\sigma_{floor}^2
+
+* :math:`\\sigma_{rec}` - the recording's standard error of the bin mean: its standard
+  deviation over :math:`\\sqrt n` (from the raw tracks when there are tracks); a table
+  that gives only min and max (the paper's Table 2) has its standard deviation
+  estimated from the range, divided by the expected range of n normal samples
+  :math:`d_2(n)` (Blom's approximation, :func:`expected_range`);
+* :math:`\\sigma_{sim}` - the simulation's own standard error (DEM: its bin's standard
+  deviation over :math:`\\sqrt{n/c}`, with ``c`` = :data:`DEM_SAMPLES_PER_PARTICLE`
+  because one particle is seen in consecutive frames; analytic models: 0);
+* :math:`\\sigma_{floor}` - rig-to-rig scatter that no count averages away
+  (:data:`SPEED_FLOOR_MPS`, :data:`SPEED_FLOOR_SHARE`, :data:`ENVELOPE_FLOOR_M`), so that
+  a large count does not make every model "significantly wrong".
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy import stats
+
+#: Scatter of a bin's mean speed between nominally equal runs of a rig that no count
+#: removes: feed-rate fluctuation, belt speed tolerance, the frame a particle is timed
+#: over.  0.05 m/s or 2 % of the speed, whichever is larger (the paper's high-speed
+#: video at 1000 fps resolves a 5 mm pellet moved over ~5 frames to about this).
+SPEED_FLOOR_MPS = 0.05
+SPEED_FLOOR_SHARE = 0.02
+#: A trajectory envelope read off a grid behind the stream: half a 10 mm grid cell
+#: plus the stream edge's own flutter.
+ENVELOPE_FLOOR_M = 0.01
+#: DEM bins count one particle in several consecutive frames (a 5 deg bin on a 0.66 m
+#: hood is ~2.3 dump intervals long at 2.5 m/s and 10 ms): samples are not independent.
+DEM_SAMPLES_PER_PARTICLE = 3.0
+
+
+def expected_range(n) -> np.ndarray:
+    """Expected range of n standard normal samples, d2(n) [-].
+
+    Blom's approximation to the expected maximum, :math:`2\\Phi^{-1}((n - 0.375)/(n + 0.25))`,
+    within 5 % of the tabulated d2 for n >= 2 and 1.5 % for n >= 5 (d2(2) = 1.128, d2(10) = 3.078,
+    d2(25) = 3.931).
+
+    Examples
+    --------
+    >>> round(float(expected_range(10)), 2)
+    3.08
+    """
+    n = np.asarray(n, dtype=float)
+    with np.errstate(invalid="ignore"):
+        return np.where(n >= 2, 2.0 * stats.norm.ppf((n - 0.375) / (n + 0.25)), np.nan)
+
+
+def recorded_speed_se(v_std, v_min, v_max, n) -> tuple[np.ndarray, np.ndarray]:
+    """Standard error of recorded bin means [m/s] and its source per bin.
+
+    Uses ``v_std`` where given, else (max - min) / d2(n); NaN where neither is known
+    or n < 2 (the floor then carries the bin alone).
+    """
+    v_std, v_min, v_max, n = (np.asarray(a, dtype=float) for a in (v_std, v_min, v_max, n))
+    std_known = np.isfinite(v_std)
+    from_range = (v_max - v_min) / expected_range(n)
+    s = np.where(std_known, v_std, from_range)
+    source = np.where(std_known, "v_std", np.where(np.isfinite(from_range), "range/d2(n)", "none"))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        se = np.where(n >= 2, s / np.sqrt(n), np.nan)
+    return se, source
+
+
+def dem_speed_se(v_std, n) -> np.ndarray:
+    """Standard error of a DEM bin mean [m/s] (correlated frames discounted)."""
+    v_std, n = np.asarray(v_std, dtype=float), np.asarray(n, dtype=float)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(n > 0, v_std / np.sqrt(np.maximum(n / DEM_SAMPLES_PER_PARTICLE, 1.0)), np.nan)
+
+
+def speed_floor(v) -> np.ndarray:
+    """Rig-to-rig floor on a bin mean speed [m/s]."""
+    return np.maximum(SPEED_FLOOR_MPS, SPEED_FLOOR_SHARE * np.abs(np.asarray(v, dtype=float)))
+
+
+def total_sigma(se_rec, se_sim, floor) -> np.ndarray:
+    """Combined standard deviation of a residual [same unit]; missing parts count as 0."""
+    parts = [np.nan_to_num(np.asarray(a, dtype=float), nan=0.0) for a in (se_rec, se_sim, floor)]
+    return np.sqrt(parts[0] ** 2 + parts[1] ** 2 + parts[2] ** 2)

@@ -1,0 +1,161 @@
+"""The diagnosis on recordings made by the analytic models themselves, with a known
+effect concealed (the DEM-made proof is benchmarks/diagnose_proof.py and the `dem`
+tests); the error model; the scan's false-alarm rate."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from chutecli.analysis import uncertainty as unc
+from chutecli.analysis.diagnosis import analytic_values, diagnose, operating_points
+from chutecli.analysis.effects import EFFECTS
+from chutecli.analysis.scan import max_score, scan
+from chutecli.spec.loader import load_case
+from chutecli.spec.overrides import with_overrides
+from chutecli.spec.recordings import load_recordings
+from tests.conftest import CASES
+
+THETA = np.arange(45.0, -1.0, -5.0)
+N_TRACKED = 14
+#: spread of single tracked speeds in a bin [m/s]: Table 2's ranges (~0.5-1 m/s over
+#: 14 particles) are about 0.25 m/s standard deviation
+TRACK_SPREAD_MPS = 0.25
+
+
+def _recorded_case(tmp_path, case, effect=None, value=None, seed=0, name="rec"):
+    """Write Table-2-like recordings made by Roberts with ``effect`` concealed; return
+    the case as given (without the effect) pointing at them."""
+    truth = with_overrides(case, EFFECTS[effect].surrogate(case, value)) if effect else case
+    v = analytic_values(truth, {("hood", "speed"): THETA})[("hood", "speed")]
+    rng = np.random.default_rng(seed)
+    rows = ["theta_deg,v_avg_mps,v_min_mps,v_max_mps,n"]
+    for t, vv in zip(THETA, v):
+        tracks = vv + rng.normal(0, TRACK_SPREAD_MPS, N_TRACKED)
+        rows.append(f"{t:g},{tracks.mean():.4f},{tracks.min():.4f},{tracks.max():.4f},{N_TRACKED}")
+    path = tmp_path / f"{name}.csv"
+    path.write_text("\n".join(rows) + "\n")
+    given_case = with_overrides(case, {"recordings": [{"zone": "hood", "file": str(path), "label": name}]})
+    return given_case
+
+
+@pytest.fixture(scope="module")
+def hood_case():
+    return load_case(CASES / "uow_hood_2mps_5tph.yaml")
+
+
+def _diagnose(case, effects=None):
+    ops = operating_points([case], [load_recordings(case)], [None])
+    return diagnose(ops, effects)
+
+
+def test_null_recordings_give_verdict_none(tmp_path, hood_case):
+    # recordings made by the baseline itself, with the rig's scatter: nothing to find
+    case = _recorded_case(tmp_path, hood_case, seed=3)
+    d = _diagnose(case, ["air_drag", "wall_friction"])
+    assert d.verdict == "none"
+    assert not d.mismatch
+
+
+def test_concealed_drag_is_found_and_recovered(tmp_path, hood_case):
+    # a strong drag (terminal velocity 4.2 m/s, strength 2.5) on one hood curve
+    case = _recorded_case(tmp_path, hood_case, "air_drag", 2.5, seed=1)
+    d = _diagnose(case, ["air_drag", "belt_slip"])
+    assert d.significant
+    assert d.verdict == "air_drag"
+    fit = d.fits["air_drag"]
+    lo, hi = fit.interval
+    assert lo <= 2.5 <= hi
+    assert fit.heldout_rmse_after < fit.heldout_rmse_before
+    # belt slip cannot act on a hood whose entry is measured: no improvement
+    assert not d.fits["belt_slip"].accepted
+
+
+def test_implausible_wall_friction_is_rejected_with_its_value(tmp_path, hood_case):
+    # recordings that need a wall friction factor 1.8 (0.51, the paper's "implausible"
+    # 27 deg): the fit finds it but refuses it as outside the bench-based range
+    case = _recorded_case(tmp_path, hood_case, "wall_friction", 1.8, seed=2)
+    d = _diagnose(case, ["wall_friction"])
+    fit = d.fits["wall_friction"]
+    assert fit.value == pytest.approx(1.8, abs=0.25)
+    assert not fit.in_range and not fit.accepted
+    assert d.verdict == "ambiguous" and not d.explained
+    assert any("outside its physical range" in r for r in fit.rejected_because)
+
+
+def test_blind_to_everything_but_case_and_recordings(tmp_path, hood_case):
+    # the same case and recordings, whatever else differs (a DEM seed, a description):
+    # the same verdict and the same numbers
+    a = _recorded_case(tmp_path, hood_case, "air_drag", 2.5, seed=5, name="a")
+    b = with_overrides(a, {"dem.seed": 99, "description": "made with air_drag=4 (must not matter)"})
+    da, db = _diagnose(a, ["air_drag"]), _diagnose(b, ["air_drag"])
+    assert da.as_dict()["candidates"] == db.as_dict()["candidates"]
+    assert da.verdict == db.verdict
+
+
+# --------------------------------------------------------------------- error model
+@pytest.mark.parametrize("n, d2", [(2, 1.128), (5, 2.326), (10, 3.078), (14, 3.407), (25, 3.931)])
+def test_expected_range_matches_tabulated_d2(n, d2):
+    # tolerance: Blom's approximation is within 5 % at n = 2 and 1.5 % from n = 5
+    assert float(unc.expected_range(n)) == pytest.approx(d2, rel=0.05 if n < 5 else 0.015)
+
+
+def test_range_estimate_of_the_standard_error():
+    se, source = unc.recorded_speed_se([np.nan, 0.3], [1.0, 1.0], [2.0, 2.0], [10, 10])
+    assert source.tolist() == ["range/d2(n)", "v_std"]
+    assert se[0] == pytest.approx(1.0 / 3.078 / math.sqrt(10), rel=0.01)
+    assert se[1] == pytest.approx(0.3 / math.sqrt(10))
+
+
+def test_floor_keeps_large_counts_from_making_everything_significant():
+    sigma = unc.total_sigma(0.0, 0.0, unc.speed_floor(3.0))
+    assert sigma == pytest.approx(0.06)
+
+
+# --------------------------------------------------------------------------- scan
+def test_scan_false_alarm_rate_is_nominal():
+    # 300 null data sets of two zones (10 and 8 bins): the family-wise level holds;
+    # tolerance 3 binomial standard errors around 5 %
+    rng = np.random.default_rng(7)
+    p = [scan([rng.standard_normal(10), rng.standard_normal(8)], draws=600, seed=i)[1] for i in range(300)]
+    rate = np.mean(np.array(p) < 0.05)
+    assert abs(rate - 0.05) < 3 * math.sqrt(0.05 * 0.95 / 300)
+
+
+def test_scan_locates_a_planted_run():
+    rng = np.random.default_rng(1)
+    z = rng.standard_normal(12) * 0.5
+    z[4:9] += 3.0
+    windows, p, _ = scan([z])
+    w = windows[0]
+    assert p < 0.01
+    assert 3 <= w.start <= 5 and 8 <= w.stop <= 10
+    assert w.mean_z > 0
+
+
+@given(st.lists(st.floats(-5, 5), min_size=1, max_size=15))
+@settings(max_examples=60, deadline=None)
+def test_max_score_is_at_least_every_single_bin(z):
+    score, i, j, mean = max_score(np.array(z))
+    assert score >= max(v * v for v in z) - 1e-9
+    assert 0 <= i < j <= len(z)
+
+
+# ------------------------------------------------------------------ effect library
+@pytest.mark.parametrize("name", list(EFFECTS))
+def test_every_effect_is_neutral_at_its_null(name, hood_case):
+    # the surrogate at the null value is the baseline: an effect "switched on" at its
+    # null changes nothing (the LRT's nested-model assumption)
+    e = EFFECTS[name]
+    req = {("hood", "speed"): THETA}
+    base = analytic_values(hood_case, req)[("hood", "speed")]
+    changed = with_overrides(hood_case, e.surrogate(hood_case, e.null(hood_case)))
+    np.testing.assert_allclose(analytic_values(changed, req)[("hood", "speed")], base, rtol=1e-9)
+    lo, hi = e.search_range(hood_case)
+    plo, phi = e.physical_range(hood_case)
+    assert lo <= e.null(hood_case) <= hi
+    assert lo <= plo <= phi <= hi
