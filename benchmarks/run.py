@@ -3,7 +3,10 @@
 Prints, on this machine:
 * every trajectory method's time for 1000 operating points (belt speeds 1-7 m/s and
   feed rates 2-35 t/h on the paper's rig), best of 5 runs;
-* the time of a Roberts hood-to-spoon analysis of the paper's hood case, best of 5.
+* the time of a Roberts hood-to-spoon analysis of the paper's hood case, best of 5;
+* the DEM figures of benchmarks/dem_bench.py;
+* the time of chute diagnose's analytic screening and of a full diagnosis with its DEM
+  confirmation (benchmarks/diagnose_bench.py).
 """
 
 from __future__ import annotations
@@ -89,6 +92,11 @@ def main() -> None:
     from benchmarks.dem_bench import main as dem_main
 
     dem_main()
+
+    print("\nchute diagnose (screening on Table 2; a full diagnosis with DEM confirmation on the smoke case):")
+    from benchmarks.diagnose_bench import main as diagnose_main
+
+    diagnose_main()
 
 
 if __name__ == "__main__":

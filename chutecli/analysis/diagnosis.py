@@ -375,6 +375,13 @@ def fit_effect(effect: Effect, predictor: Predictor, obs: pd.DataFrame, chi2_bas
     evaluated[float(x0)] = base_pred if predictor.ops[0].dem is None else predict(x0)
     grid = np.unique(np.r_[np.linspace(lo, hi, GRID_POINTS), x0])
     values = np.array([chi2_at(x) for x in grid])
+    if np.ptp(values) < 1e-9:
+        # the effect changes nothing these recordings see (belt slip on a hood whose
+        # entry was measured): nothing to fit
+        fit.applicable = False
+        fit.reason = "changes nothing the recordings see"
+        fit.profile = [(float(x), float(v)) for x, v in zip(grid, values)]
+        return fit
     k = int(np.argmin(values))
     a, b = grid[max(k - 1, 0)], grid[min(k + 1, grid.size - 1)]
     res = optimize.minimize_scalar(chi2_at, bounds=(a, b), method="bounded",
@@ -610,6 +617,7 @@ def _joint_fit(predictor: Predictor, obs: pd.DataFrame, a: EffectFit, b: EffectF
         "delta_chi2_vs_best_single": d,
         "p_value_vs_best_single": float(stats.chi2.sf(d, 1)),
         "delta_bic_vs_best_single": -d + math.log(len(obs)),
+        "in_range": [bool(f.physical_range[0] - 1e-9 <= v <= f.physical_range[1] + 1e-9) for f, v in zip((a, b), x)],
     }
 
 
@@ -752,9 +760,18 @@ def summarise(d: Diagnosis) -> list[str]:
             continue
         if d.significant and f.rejected_because:
             lines.append(f"  {f.effect.replace('_', ' ')} would need {f.meaning}: " + "; ".join(f.rejected_because) + ".")
+    untestable = [f for f in d.fits.values() if not f.applicable]
+    if untestable:
+        lines.append("  not testable on these recordings: "
+                     + "; ".join(f"{f.effect.replace('_', ' ')} ({f.reason})" for f in untestable) + ".")
     if d.joint and d.significant:
         j = d.joint
         if j["p_value_vs_best_single"] < ALPHA and j["delta_bic_vs_best_single"] <= EVIDENCE_DBIC:
-            lines.append(f"  {j['effects'][0]} and {j['effects'][1]} together fit better still "
-                         f"(delta BIC {j['delta_bic_vs_best_single']:+.1f} against the best single effect).")
+            names = f"{j['effects'][0]} and {j['effects'][1]}"
+            if all(j["in_range"]):
+                lines.append(f"  {names} together fit better still "
+                             f"(delta BIC {j['delta_bic_vs_best_single']:+.1f} against the best single effect).")
+            else:
+                out_of = [e for e, ok in zip(j["effects"], j["in_range"]) if not ok]
+                lines.append(f"  {names} together fit better only with {', '.join(out_of)} outside its physical range.")
     return lines

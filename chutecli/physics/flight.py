@@ -29,6 +29,8 @@ References
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import ArrayLike
 
@@ -130,6 +132,32 @@ def _rk4(x, z, vx, vz, h, k, g):
     )
 
 
+def _rk4_path_scalar(x: float, z: float, vx: float, vz: float, h: float, k: float, g: float, m: int) -> np.ndarray:
+    """The same RK4 as :func:`_rk4` for one launch, on floats; states at the m + 1 steps."""
+    out = np.empty((m + 1, 4))
+    out[0] = (x, z, vx, vz)
+
+    def acc(ux: float, uz: float) -> tuple[float, float]:
+        ks = k * math.sqrt(ux * ux + uz * uz)
+        return -ks * ux, -g - ks * uz
+
+    for i in range(1, m + 1):
+        ax1, az1 = acc(vx, vz)
+        vx2, vz2 = vx + 0.5 * h * ax1, vz + 0.5 * h * az1
+        ax2, az2 = acc(vx2, vz2)
+        vx3, vz3 = vx + 0.5 * h * ax2, vz + 0.5 * h * az2
+        ax3, az3 = acc(vx3, vz3)
+        vx4, vz4 = vx + h * ax3, vz + h * az3
+        ax4, az4 = acc(vx4, vz4)
+        h6 = h / 6.0
+        x += h6 * (vx + 2.0 * (vx2 + vx3) + vx4)
+        z += h6 * (vz + 2.0 * (vz2 + vz3) + vz4)
+        vx += h6 * (ax1 + 2.0 * (ax2 + ax3) + ax4)
+        vz += h6 * (az1 + 2.0 * (az2 + az3) + az4)
+        out[i] = (x, z, vx, vz)
+    return out
+
+
 def fly_states(
     x0: ArrayLike, z0: ArrayLike, vx0: ArrayLike, vz0: ArrayLike, t: ArrayLike,
     terminal_velocity_mps: ArrayLike | None = None, g: float = G, max_step_s: float = MAX_STEP_S,
@@ -199,11 +227,16 @@ def fly_states(
     if m > _MAX_STEPS:
         raise ValueError(f"flight of {t_end:g} s needs more than {_MAX_STEPS} steps")
     h = t_end / m if t_end > 0 else 0.0
-    grid = [state]
-    for _ in range(m):
-        state = _rk4(*state, h, kd, g)
-        grid.append(state)
-    gx, gz, gvx, gvz = (np.stack([st[i] for st in grid], axis=1) for i in range(4))  # (rows, m + 1)
+    if td.shape[0] == 1:
+        # one launch (the chute-flow model's usual call): plain floats, no array overhead
+        g_states = _rk4_path_scalar(*(float(v[0]) for v in state), h, float(kd[0]), g, m)
+        gx, gz, gvx, gvz = (g_states[:, i][None, :] for i in range(4))
+    else:
+        grid = [state]
+        for _ in range(m):
+            state = _rk4(*state, h, kd, g)
+            grid.append(state)
+        gx, gz, gvx, gvz = (np.stack([st[i] for st in grid], axis=1) for i in range(4))  # (rows, m + 1)
     gax, gaz = _accel(gvx, gvz, kd[:, None], g)
     out = [np.empty_like(td) for _ in range(4)]
     rows = np.arange(td.shape[0])[:, None]

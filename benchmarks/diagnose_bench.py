@@ -1,0 +1,76 @@
+"""Time of `chute diagnose` (part of ``make bench``).
+
+1. The analytic screening stage alone: the paper's Table 2 (hood, 2 m/s, 5 and 28 t/h)
+   against Roberts, all six effects, best of 3 (goal: seconds).
+2. A full diagnosis with its DEM confirmation on the smoke case: a baseline DEM run, a
+   synthetic recording with air drag concealed (`chute synth`), then
+   `chute diagnose --dem BASE --confirm-dem` (screening plus one more DEM run).
+"""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+OUT = ROOT / "out" / "bench_diagnose"
+CHUTE = [sys.executable, "-m", "chutecli", "-q"]
+
+
+def screening_time(repeats: int = 3) -> tuple[float, str, int]:
+    from chutecli.analysis.diagnosis import diagnose, operating_points
+    from chutecli.spec.loader import load_case
+    from chutecli.spec.recordings import load_recordings
+
+    cases = [load_case(ROOT / "cases" / f) for f in ("uow_hood_2mps_5tph.yaml", "uow_hood_2mps_28tph.yaml")]
+    recs = [load_recordings(c) for c in cases]
+    best, verdict, evaluations = float("inf"), "", 0
+    for _ in range(repeats):
+        t = time.perf_counter()
+        d = diagnose(operating_points(cases, recs, [None, None]))
+        best = min(best, time.perf_counter() - t)
+        verdict = d.verdict
+    return best, verdict, evaluations
+
+
+def _timed(cmd: list[str]) -> float:
+    t = time.perf_counter()
+    subprocess.run(cmd, cwd=ROOT, check=True, stdout=subprocess.DEVNULL)
+    return time.perf_counter() - t
+
+
+def full_with_dem() -> dict:
+    if OUT.exists():
+        shutil.rmtree(OUT)
+    OUT.mkdir(parents=True)
+    case = "cases/diagnose/smoke_transfer.yaml"
+    base = OUT / "base"
+    synth = OUT / "synth"
+    diag = OUT / "diagnosis"
+    times = {
+        "baseline DEM run + analyse": _timed(CHUTE + ["dem", "run", case, "--out", str(base)]),
+        "chute synth (air_drag=1.0, one DEM run)": _timed(
+            CHUTE + ["synth", case, "--out", str(synth), "--effect", "air_drag=1.0", "--seed", "3"]),
+        "chute diagnose --confirm-dem (screening + one DEM run)": _timed(
+            CHUTE + ["diagnose", str(synth / "case.yaml"), "--dem", str(base), "--out", str(diag), "--confirm-dem"]),
+    }
+    import json
+
+    d = json.loads((diag / "diagnosis.json").read_text())
+    times["verdict"] = d["verdict"]
+    times["screening_s (inside diagnose)"] = d["screening_s"]
+    return times
+
+
+def main() -> None:
+    t, verdict, _ = screening_time()
+    print(f"  analytic screening, Table 2 (2 operating points, 18 bins, 6 effects): {t:.1f} s (verdict {verdict})")
+    for k, v in full_with_dem().items():
+        print(f"  {k}: {v:.1f} s" if isinstance(v, float) else f"  {k}: {v}")
+
+
+if __name__ == "__main__":
+    main()
