@@ -83,3 +83,4 @@ def cli(verbose: int, quiet: int) -> None:
 
 
 from chutecli.cli import commands  # noqa: E402,F401  (registers the subcommands)
+from chutecli.cli import calibrate_commands  # noqa: E402,F401  (registers calibrate, bench, sweep)

@@ -314,3 +314,91 @@ def render_deck(case: Case, *, n_procs: int = 1) -> tuple[str, dict[str, TriMesh
     ctx = deck_context(case, meshes, n_procs=n_procs)
     text = environment().get_template("transfer.lmp.j2").render(**{k: v for k, v in ctx.items() if not k.startswith("_")})
     return text, {**meshes, **ctx["_aux_meshes"]}, ctx
+
+
+def material_context(case: Case, liners: list[str]) -> dict[str, Any]:
+    """The material part of a deck for any geometry: atom types, contact tables, particles.
+
+    The same rules as :func:`deck_context` (which keeps its own copy, so the transfer
+    deck is untouched): two particle populations from ``material.restraint`` (the
+    free one, or a lone one, is atom type 1), then one atom type per liner in
+    ``liners`` in that order; friction, restitution, rolling friction and cohesion per
+    type pair; one particle template per population and size.  Used by the bench
+    decks of :mod:`chutecli.calibrate`.
+
+    Parameters
+    ----------
+    case : the case (material, liners, dem settings)
+    liners : liner names (keys of ``case.liners``) that the geometry's meshes use
+
+    Returns
+    -------
+    dict with ``types``, ``n_types``, ``liner_type`` (name -> atom type), ``friction``,
+    ``restitution``, ``rolling_friction``, ``cohesion``, ``cohesion_matrix``,
+    ``free_type``, ``restrained_type``, ``templates``, ``distribution_seed``,
+    ``next_seed`` (for further prime seeds), ``diameters_m``.
+    """
+    m, dem = case.material, case.dem
+    liner_type = {name: 3 + i for i, name in enumerate(liners)}
+    n_types = 2 + len(liners)
+    shares = {"free": 1 - m.restraint, "restrained": m.restraint}
+    order = sorted(shares, key=lambda name: (shares[name] <= 0, name != "free"))
+    ptype = {name: i + 1 for i, name in enumerate(order)}
+    restrained_type = ptype["restrained"]
+    types = [
+        {"id": ptype[name], "name": f"{name}{'-rolling' if name == 'free' else ''} particles",
+         "youngs_modulus_pa": m.youngs_modulus_pa, "poisson_ratio": m.poisson_ratio}
+        for name in order
+    ] + [
+        {"id": liner_type[n], "name": f"liner {n}", "youngs_modulus_pa": m.youngs_modulus_pa, "poisson_ratio": m.poisson_ratio}
+        for n in liners
+    ]
+    friction = np.zeros((n_types, n_types))
+    restitution = np.full((n_types, n_types), m.restitution)
+    friction[:2, :2] = m.particle_friction
+    for name, t in liner_type.items():
+        liner = case.liner(name)
+        friction[:2, t - 1] = friction[t - 1, :2] = liner.wall_friction
+        if liner.restitution is not None:
+            restitution[:2, t - 1] = restitution[t - 1, :2] = liner.restitution
+    rolling = np.zeros((n_types, n_types))
+    rolling[restrained_type - 1, :] = friction[restrained_type - 1, :]
+    rolling[:, restrained_type - 1] = friction[:, restrained_type - 1]
+    cohesion = np.zeros((n_types, n_types))
+    cohesion[:2, :] = cohesion[:, :2] = dem.cohesion_energy_density_jm3
+
+    diameters = _diameters(case)
+    fractions = _size_fractions(case)
+    templates = []
+    seed = dem.seed
+    for name in order:
+        share = shares[name]
+        if share <= 0:
+            continue
+        for d, f in zip(diameters, fractions):
+            seed = _next_prime_seed(seed)
+            templates.append({
+                "seed": seed, "type": ptype[name], "density_kgm3": m.particle_density_kgm3, "radius_m": d / 2,
+                "fraction": share * f,
+                "comment": f"{name}, d = {1000 * d:g} mm "
+                           f"(material.restraint, {'dem.particle_diameter_m' if dem.particle_diameter_m else 'material'})",
+            })
+    distribution_seed = _next_prime_seed(seed)
+    return {
+        "types": types,
+        "n_types": n_types,
+        "liner_type": liner_type,
+        "friction": friction,
+        "restitution": restitution,
+        "rolling_model": dem.rolling_model,
+        "rolling_friction": rolling,
+        "restraint": m.restraint,
+        "free_type": ptype["free"],
+        "restrained_type": restrained_type,
+        "cohesion": dem.cohesion_energy_density_jm3 > 0,
+        "cohesion_matrix": cohesion,
+        "templates": templates,
+        "distribution_seed": distribution_seed,
+        "next_seed": distribution_seed,
+        "diameters_m": diameters,
+    }

@@ -276,6 +276,79 @@ class Recording(_Section):
     label: Optional[str] = None
 
 
+class SlumpTest(_Section):
+    """The paper's slump test (section 2.1.1): a tube on a belt, filled, then lifted.
+
+    Frame of the bench model: origin on the belt surface at the tube's axis, z up.
+    """
+
+    #: Inner diameter of the acrylic tube [m]; the paper gives "NB 64mm" (nominal bore).
+    tube_inner_diameter_m: Positive = 0.064
+    #: Length of the tube [m] ("L=184mm"); it is filled to its rim.
+    tube_length_m: Positive = 0.184
+    #: Lifting speed [m/s].  The paper: "slowly lifted" (its DEM removed 23 ring cells
+    #: one after the other, i.e. lifted the tube in steps of L/23); not stated: chute's choice.
+    lift_speed_mps: Positive = 0.1
+    #: How far the tube is lifted [m]; default its own length.
+    lift_height_m: Optional[Positive] = None
+    #: Liner of the tube (a key of ``liners``).
+    tube_liner: str = "acrylic"
+    #: Liner of the surface the heap forms on ("on smooth belt").
+    surface_liner: str = "belt"
+    #: Side of the square piece of belt modelled [m]; particles rolling off it are lost.
+    surface_size_m: Positive = 0.6
+    #: Time for the poured fill to come to rest before the lift [s].
+    fill_time_s: Positive = 0.4
+    #: Simulated time from the start of the lift [s].
+    duration_s: Positive = 1.6
+    #: Interval between particle dumps [s] (the resolution of the heap's time).
+    dump_interval_s: Positive = 0.02
+
+
+class HopperTest(_Section):
+    """The paper's hopper test (section 2.1.2): a conical hopper discharging onto a belt.
+
+    Only the outlet's height above the belt is given by the paper; the other
+    dimensions are chute's plausible choices.  Origin on the belt below the outlet.
+    """
+
+    #: Height of the outlet above the belt [m] ("75mm above a flat section of conveyor belt").
+    outlet_height_m: Positive = 0.075
+    #: Outlet diameter [m] (not stated; about 9 pellet diameters, well clear of arching).
+    outlet_diameter_m: Positive = 0.04
+    #: Diameter of the hopper's top [m] (not stated; a "small" hopper holding about 0.2 kg).
+    top_diameter_m: Positive = 0.12
+    #: Half angle of the cone from the vertical [deg] (not stated; steep enough for mass flow).
+    half_angle_deg: Annotated[float, Field(gt=0, lt=80)] = 30.0
+    #: Liner of the hopper walls (a key of ``liners``).
+    hopper_liner: str = "acrylic"
+    #: Liner of the surface the heap forms on.
+    surface_liner: str = "belt"
+    #: Speed of the slide gate pulled from under the outlet [m/s] (not stated).
+    gate_speed_mps: Positive = 0.5
+    #: Side of the square piece of belt modelled [m].
+    surface_size_m: Positive = 0.6
+    #: Time for the poured fill to come to rest before the gate opens [s].
+    fill_time_s: Positive = 0.4
+    #: Simulated time from the gate's opening [s].
+    duration_s: Positive = 1.8
+    #: Interval between particle dumps [s].
+    dump_interval_s: Positive = 0.02
+
+    @model_validator(mode="after")
+    def _cone(self) -> "HopperTest":
+        if not self.top_diameter_m > self.outlet_diameter_m:
+            raise ValueError("top_diameter_m must exceed outlet_diameter_m")
+        return self
+
+
+class Calibration(_Section):
+    """Bench tests that calibrate the DEM material (``chute calibrate``)."""
+
+    slump: SlumpTest = SlumpTest()
+    hopper: HopperTest = HopperTest()
+
+
 class Case(_Section):
     """One transfer at one operating point."""
 
@@ -292,6 +365,8 @@ class Case(_Section):
     trajectory: Trajectory = Trajectory()
     dem: DEM = DEM()
     recordings: list[Recording] = []
+    #: Bench-test geometry for ``chute calibrate`` (defaults: the paper's tests).
+    calibration: Calibration = Calibration()
 
     _source: Optional[str] = PrivateAttr(default=None)
 

@@ -1,0 +1,183 @@
+"""Read a bench test's measured quantities: CSV or YAML, with their uncertainties.
+
+CSV (``#`` lines are comments)::
+
+    quantity,value,uncertainty
+    heap_diameter_m,0.212,0.005
+
+YAML: a mapping of quantity to ``{value, uncertainty}``, or a list of
+``{quantity, value, uncertainty}`` mappings (optionally under a ``measured:`` key;
+other top-level keys such as ``source:`` or ``note:`` are kept as notes).
+
+Every problem is a :class:`~chutecli.errors.CaseError` naming the file and the row or
+key, in one line: an unknown quantity (per test), a missing or non-positive value or
+uncertainty, a repeated quantity, an empty file.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from chutecli.calibrate.measure import QUANTITIES
+from chutecli.errors import CaseError
+from chutecli.spec.loader import read_yaml
+
+COLUMNS = ("quantity", "value", "uncertainty")
+
+
+@dataclass(frozen=True)
+class Measured:
+    """One measured quantity [SI, the unit in its name]."""
+
+    quantity: str
+    value: float
+    uncertainty: float
+
+
+@dataclass(frozen=True)
+class MeasuredSet:
+    source: str
+    items: dict[str, Measured]
+    notes: dict[str, Any]
+
+    def __getitem__(self, quantity: str) -> Measured:
+        return self.items[quantity]
+
+    def __iter__(self):
+        return iter(self.items.values())
+
+    def __len__(self) -> int:
+        return len(self.items)
+
+
+def _number(source: str, where: str, name: str, raw: Any) -> float:
+    if raw is None or (isinstance(raw, str) and not raw.strip()):
+        raise CaseError(source, where, f"missing {name}")
+    if isinstance(raw, bool):
+        raise CaseError(source, where, f"expected a number for {name}, got {raw!r}")
+    try:
+        v = float(raw)
+    except (TypeError, ValueError):
+        raise CaseError(source, where, f"expected a number for {name}, got {raw!r}") from None
+    if not math.isfinite(v) or v <= 0:
+        raise CaseError(source, where, f"expected {name} > 0, got {raw!r}")
+    return v
+
+
+def _add(items: dict[str, Measured], source: str, where: str, test: str, quantity: Any, value: Any,
+         uncertainty: Any) -> None:
+    known = QUANTITIES[test]
+    if not isinstance(quantity, str) or not quantity.strip():
+        raise CaseError(source, where, "missing quantity")
+    quantity = quantity.strip()
+    if quantity not in known:
+        raise CaseError(source, where, f"unknown quantity {quantity!r} for the {test} test (expected one of {', '.join(known)})")
+    if quantity in items:
+        raise CaseError(source, where, f"quantity {quantity!r} given twice")
+    items[quantity] = Measured(quantity, _number(source, where, "value", value),
+                               _number(source, where, "uncertainty", uncertainty))
+
+
+def _read_csv(path: Path, test: str) -> MeasuredSet:
+    source = str(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise CaseError(source, "", "file not found") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise CaseError(source, "", f"cannot be read ({exc.__class__.__name__})") from None
+    lines = [(i, line) for i, line in enumerate(text.splitlines(), start=1) if line.strip() and not line.lstrip().startswith("#")]
+    if not lines:
+        raise CaseError(source, "", "no header line (expected quantity,value,uncertainty)")
+    header_no, header = lines[0]
+    names = [c.strip() for c in next(csv.reader(io.StringIO(header)))]
+    if names != list(COLUMNS):
+        raise CaseError(source, f"line {header_no}", f"expected the header quantity,value,uncertainty, got {header.strip()!r}")
+    items: dict[str, Measured] = {}
+    for no, line in lines[1:]:
+        cells = [c.strip() for c in next(csv.reader(io.StringIO(line)))]
+        if len(cells) != 3:
+            raise CaseError(source, f"line {no}", f"expected 3 cells (quantity,value,uncertainty), got {len(cells)}")
+        _add(items, source, f"line {no}", test, *cells)
+    if not items:
+        raise CaseError(source, "", "no measured quantity")
+    return MeasuredSet(source, items, {})
+
+
+def _read_yaml(path: Path, test: str) -> MeasuredSet:
+    source = str(path)
+    data = read_yaml(path)
+    notes: dict[str, Any] = {}
+    if isinstance(data, dict) and "measured" in data:
+        notes = {k: v for k, v in data.items() if k != "measured"}
+        data = data["measured"]
+    items: dict[str, Measured] = {}
+    if isinstance(data, dict):
+        for quantity, entry in data.items():
+            if quantity in ("source", "note", "notes"):
+                notes[quantity] = entry
+                continue
+            if not isinstance(entry, dict):
+                raise CaseError(source, str(quantity), "expected a mapping {value: ..., uncertainty: ...}")
+            extra = set(entry) - {"value", "uncertainty", "note"}
+            if extra:
+                raise CaseError(source, f"{quantity}.{sorted(extra)[0]}", "unknown key (expected value, uncertainty, note)")
+            _add(items, source, str(quantity), test, quantity, entry.get("value"), entry.get("uncertainty"))
+    elif isinstance(data, list):
+        for i, entry in enumerate(data):
+            if not isinstance(entry, dict):
+                raise CaseError(source, f"[{i}]", "expected a mapping {quantity, value, uncertainty}")
+            extra = set(entry) - set(COLUMNS) - {"note"}
+            if extra:
+                raise CaseError(source, f"[{i}].{sorted(extra)[0]}", "unknown key (expected quantity, value, uncertainty)")
+            _add(items, source, f"[{i}]", test, entry.get("quantity"), entry.get("value"), entry.get("uncertainty"))
+    else:
+        raise CaseError(source, "", "expected a mapping of quantities or a list of {quantity, value, uncertainty}")
+    if not items:
+        raise CaseError(source, "", "no measured quantity")
+    return MeasuredSet(source, items, notes)
+
+
+def load_measured(path: str | Path, test: str) -> MeasuredSet:
+    """The measured quantities of a ``slump`` or ``hopper`` test from a CSV or YAML file."""
+    path = Path(path)
+    if test not in QUANTITIES:
+        raise ValueError(f"unknown bench test {test!r}")
+    if path.suffix.lower() in (".yaml", ".yml"):
+        return _read_yaml(path, test)
+    if path.suffix.lower() == ".csv":
+        return _read_csv(path, test)
+    raise CaseError(str(path), "", "expected a .csv or .yaml measured file")
+
+
+#: Uncertainties written with a simulated "measurement" (``chute bench --measured-out``):
+#: what a rig with a side camera resolves, stated, not measured - a heap's edge to
+#: about one pellet, its top to about half of one, a time to about two video frames at
+#: 25 fps.
+DEFAULT_UNCERTAINTY = {"heap_diameter_m": 0.005, "heap_height_m": 0.0025, "heap_time_s": 0.08, "discharge_time_s": 0.08}
+
+
+def write_measured_csv(result, path: str | Path, *, command: str = "") -> Path:
+    """Write a bench run's measured quantities as a measured file ``chute calibrate`` reads.
+
+    The header says it is a simulation, with the run and the command that made it; the
+    uncertainties are :data:`DEFAULT_UNCERTAINTY` (stated, not measured).
+    """
+    path = Path(path)
+    lines = [
+        "# SIMULATED quantities, not a rig measurement: written by chute bench from the DEM run in",
+        f"# {result.directory}" + (f" ({command})" if command else ""),
+        "# uncertainties: chute's stated resolution of a side-camera measurement (not measured)",
+        "quantity,value,uncertainty",
+    ]
+    for q, v in result.quantities.items():
+        if v is not None and math.isfinite(v):
+            lines.append(f"{q},{v:.6g},{DEFAULT_UNCERTAINTY[q]:g}")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text("\n".join(lines) + "\n")
+    return path

@@ -1,0 +1,172 @@
+"""The calibration maths: interpolation, least-squares fits, inversion, sensitivity,
+the uncertainty-weighted combination.  Property tests state the invariants the
+paper's procedure relies on."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import assume, given, settings
+from hypothesis import strategies as st
+
+from chutecli.calibrate.procedure import (
+    analyse_quantity,
+    bracket_values,
+    check_parameter,
+    combine_estimates,
+    fit_response,
+    solve_parameter,
+)
+from chutecli.errors import CaseError
+from chutecli.spec.loader import load_case
+from tests.conftest import CASES
+
+SLUMP = CASES / "calibration" / "uow_pellets_slump.yaml"
+
+values = st.floats(min_value=0.01, max_value=10.0, allow_nan=False)
+params = st.floats(min_value=0.0, max_value=1.0, allow_nan=False)
+
+
+def test_two_runs_interpolate_linearly_as_the_paper_did():
+    # heap diameter 0.30 m at 0 % and 0.20 m at 100 % restraint, measured 0.237 m: 63 %
+    fit = fit_response([0.0, 1.0], [0.30, 0.20])
+    assert fit.kind == "interpolation"
+    p, inside = solve_parameter(fit, 0.237)
+    assert p == pytest.approx(0.63, abs=1e-12) and inside
+    assert fit.slope(0.5) == pytest.approx(-0.1)
+    assert fit.change_over_bracket() == pytest.approx(0.1)
+
+
+def test_auto_fit_kinds():
+    assert fit_response([0, 0.5, 1], [1, 2, 3.5]).kind == "linear"
+    assert fit_response([0, 0.3, 0.6, 1], [1, 2, 3.5, 3.9]).kind == "quadratic"
+    assert fit_response([0, 0.5, 1], [1, 2, 3.5], "quadratic").kind == "quadratic"
+    with pytest.raises(ValueError):
+        fit_response([0, 1], [1, 2], "quadratic")
+    with pytest.raises(ValueError):
+        fit_response([0, 0], [1, 2])
+    with pytest.raises(ValueError):
+        fit_response([0, 1], [1, float("nan")])
+
+
+def test_least_squares_line_matches_the_normal_equations():
+    p = np.array([0.0, 0.25, 0.5, 1.0])
+    q = np.array([0.31, 0.27, 0.26, 0.20])
+    fit = fit_response(p, q, "linear")
+    a = np.vstack([p, np.ones_like(p)]).T
+    slope, intercept = np.linalg.lstsq(a, q, rcond=None)[0]
+    assert fit.coefficients == pytest.approx((slope, intercept), rel=1e-10)
+    assert fit.residual_rms == pytest.approx(np.sqrt(np.mean((q - a @ [slope, intercept]) ** 2)), rel=1e-10)
+
+
+def test_quadratic_root_inside_the_bracket_and_extrapolation_flagged():
+    # q = 1 + p^2 on [0, 1]: q = 1.25 at p = 0.5 (the root -0.5 lies outside)
+    fit = fit_response([0, 0.25, 0.5, 1.0], [1.0, 1.0625, 1.25, 2.0], "quadratic")
+    p, inside = solve_parameter(fit, 1.25)
+    assert p == pytest.approx(0.5, abs=1e-9) and inside
+    # the vertex sits at the bracket's end: the change over the bracket is 1
+    assert fit.change_over_bracket() == pytest.approx(1.0, abs=1e-9)
+    # beyond the simulated range: the nearest real root, flagged outside
+    p, inside = solve_parameter(fit, 2.44)
+    assert p == pytest.approx(1.2, abs=1e-9) and not inside
+    # never reached: no root
+    assert solve_parameter(fit, 0.5) == (None, False)
+
+
+def test_flat_response_cannot_be_inverted():
+    assert solve_parameter(fit_response([0, 1], [0.2, 0.2]), 0.25) == (None, False)
+
+
+def test_combine_is_inverse_variance_weighted():
+    p, s = combine_estimates([0.6, 0.7], [0.1, 0.2])
+    assert p == pytest.approx((0.6 / 0.01 + 0.7 / 0.04) / (1 / 0.01 + 1 / 0.04))
+    assert s == pytest.approx(1 / math.sqrt(1 / 0.01 + 1 / 0.04))
+    with pytest.raises(ValueError):
+        combine_estimates([0.5], [0.0])
+
+
+def test_insensitive_quantity_is_flagged_and_left_out():
+    # heap time 1.00 s at 0 % and 1.02 s at 100 %, measured to ±0.05 s: cannot tell
+    res = analyse_quantity("heap_time_s", 1.01, 0.05, [0.0, 1.0], [1.00, 1.02])
+    assert not res.determinable and "cannot determine" in res.note
+    assert res.sensitivity == pytest.approx(0.02)
+    res = analyse_quantity("heap_diameter_m", 0.237, 0.005, [0.0, 1.0], [0.30, 0.20])
+    assert res.determinable and res.parameter == pytest.approx(0.63)
+    # parameter uncertainty: measurement uncertainty over the sensitivity
+    assert res.parameter_uncertainty == pytest.approx(0.005 / 0.1)
+
+
+def test_missing_simulation_is_reported():
+    res = analyse_quantity("discharge_time_s", 1.0, 0.05, [0.0, 1.0], [float("nan"), 1.1])
+    assert res.fit is None and "fewer than two" in res.note
+
+
+@given(p0=params, p1=params, q0=values, q1=values, pick=st.sampled_from([0, 1]))
+def test_measured_equal_to_a_bracket_run_returns_that_bracket_value(p0, p1, q0, q1, pick):
+    assume(abs(p1 - p0) > 1e-3 and abs(q1 - q0) > 1e-3)
+    fit = fit_response([p0, p1], [q0, q1])
+    target_p, target_q = (p0, q0) if pick == 0 else (p1, q1)
+    p, inside = solve_parameter(fit, target_q)
+    assert inside and p == pytest.approx(target_p, abs=1e-9)
+
+
+@given(q0=values, q1=values, t=st.floats(min_value=0.0, max_value=1.0))
+def test_interpolated_parameter_is_monotone_in_the_measurement(q0, q1, t):
+    """Between the two runs, a larger measured value moves the parameter the same way the
+    simulated quantity moves with it (monotone), and stays inside the bracket."""
+    assume(abs(q1 - q0) > 1e-3)
+    fit = fit_response([0.0, 1.0], [q0, q1])
+    m1 = q0 + t * (q1 - q0)
+    m2 = q0 + min(1.0, t + 0.1) * (q1 - q0)
+    p1, in1 = solve_parameter(fit, m1)
+    p2, in2 = solve_parameter(fit, m2)
+    assert in1 and in2
+    assert p2 >= p1 - 1e-12
+    assert p1 == pytest.approx(t, abs=1e-9)
+
+
+@settings(max_examples=50)
+@given(a=st.floats(min_value=-2, max_value=2), b=st.floats(min_value=-2, max_value=2),
+       c=st.floats(min_value=-2, max_value=2), p=params)
+def test_quadratic_fit_inverts_its_own_values(a, b, c, p):
+    """A parabola sampled at four points is fitted exactly; solving for its value at p
+    inside the bracket gives back a parameter where the parabola takes that value."""
+    grid = np.array([0.0, 0.3, 0.7, 1.0])
+    q = a * grid**2 + b * grid + c
+    fit = fit_response(grid, q, "quadratic")
+    assume(abs(fit.slope(p)) > 1e-2)
+    target = a * p**2 + b * p + c
+    root, inside = solve_parameter(fit, target)
+    assert inside
+    assert fit(root) == pytest.approx(target, abs=1e-8)
+
+
+@given(est=st.lists(params, min_size=1, max_size=5), s=st.lists(st.floats(0.01, 1.0), min_size=5, max_size=5))
+def test_combined_value_lies_between_the_estimates(est, s):
+    p, sigma = combine_estimates(est, s[: len(est)])
+    assert min(est) - 1e-12 <= p <= max(est) + 1e-12
+    assert sigma <= min(s[: len(est)]) + 1e-12  # more estimates never make it less certain
+
+
+def test_parameters_and_brackets():
+    case = load_case(SLUMP)
+    assert check_parameter(case, "material.restraint") == (0.0, 1.0)
+    assert check_parameter(case, "liners.acrylic.wall_friction") == (0.0, 1.5)
+    assert bracket_values(case, "material.restraint", None) == [0.0, 1.0]
+    assert bracket_values(case, "material.particle_friction", [0.5, 0.2, 0.9]) == [0.2, 0.5, 0.9]
+    with pytest.raises(CaseError) as info:
+        check_parameter(case, "liners.glass.wall_friction")
+    assert info.value.key == "liners.glass.wall_friction" and "unknown liner" in info.value.message
+    with pytest.raises(CaseError) as info:
+        check_parameter(case, "material.bulk_density_kgm3")
+    assert info.value.key == "material.bulk_density_kgm3"
+    with pytest.raises(CaseError) as info:
+        bracket_values(case, "material.particle_friction", None)
+    assert "--values" in info.value.message
+    with pytest.raises(CaseError) as info:
+        bracket_values(case, "material.restraint", [0.0, 1.2])
+    assert info.value.key == "material.restraint" and "0..1" in info.value.message
+    with pytest.raises(CaseError):
+        bracket_values(case, "material.restraint", [0.5, 0.5])
