@@ -51,3 +51,23 @@ class OutputExistsError(ChuteError):
     """The output folder already holds results that a command would replace."""
 
     exit_code = 2
+
+
+class OptionError(ChuteError):
+    """A command-line option's value is invalid (exit status 2, like a bad case file).
+
+    Parameters
+    ----------
+    option : the option as typed (``--effect``)
+    message : what was expected and what was given
+    """
+
+    exit_code = 2
+
+    def __init__(self, option: str, message: str):
+        self.option = option
+        self.message = message
+        super().__init__(str(self))
+
+    def __str__(self) -> str:
+        return f"{self.option}: {self.message}"

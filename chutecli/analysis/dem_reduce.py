@@ -14,6 +14,11 @@
   the stream first meets a surface (10th percentile of the first-contact x), lower and
   upper limit (1st and 99th percentile) of z per x bin.
 * **Mass balance**: inserted, in the domain, delivered to the sink, lost.
+* **Samples kept**: the individual liner-layer samples (particle id, time, angle,
+  speed) and free-stream points (id, time, x, z) behind the tables and the envelope,
+  so that a rig's way of recording can be replayed on the run
+  (:mod:`chutecli.analysis.synth`).  They cost a few columns more than the arrays the
+  reduction holds anyway.
 """
 
 from __future__ import annotations
@@ -56,6 +61,12 @@ class DemResult:
     mass_balance: dict
     n_frames_used: int
     warnings: list[str] = field(default_factory=list)
+    #: Per zone, every liner-layer sample of the steady window, the rows ``tables`` bins:
+    #: ``id`` (particle id), ``t_s`` [s], ``theta_deg`` [deg], ``speed_mps`` [m/s].
+    layer_samples: dict[str, pd.DataFrame] = field(default_factory=dict)
+    #: The free-stream points the envelope is taken from (after the first-contact cut):
+    #: ``id``, ``t_s`` [s], ``x_m`` [m], ``z_m`` [m]; None for a result built without them.
+    free_points: Optional[pd.DataFrame] = None
 
     def velocity_frame(self) -> pd.DataFrame:
         frames = [t.to_frame() for t in self.tables.values()]
@@ -132,15 +143,26 @@ def _zone_layer(frame: DumpFrame, arc: dict, kind: str, d: float):
     return theta, layer, inside, r
 
 
-def reduce_run(directory: str | Path) -> DemResult:
-    """Read a run's dumps and reduce them (see the module docstring)."""
+def reduce_run(directory: str | Path, *, steady_from_s: Optional[float] = None) -> DemResult:
+    """Read a run's dumps and reduce them (see the module docstring).
+
+    Parameters
+    ----------
+    directory : a run directory (``run.json`` and ``dumps/``)
+    steady_from_s : start of the steady window [s].  None (the default) finds it from the
+        flow, which needs a whole dump series; given, any frames at or after it are used
+        (a short or partial series, such as the frames kept of a recorded run), and the
+        result's warnings say the window was given.  The free stream still needs the
+        frames from the run's start (to know who has touched a surface): a series that
+        starts late gets a warning that its envelope is not to be trusted.
+    """
     directory = Path(directory)
     manifest = read_manifest(directory)
     dt = float(manifest["timestep_s"])
     d = float(max(manifest["particle_diameters_m"]))
     arcs = manifest.get("arcs", {})
     frames = [f for f in read_series(directory / "dumps")]
-    if len(frames) < 4:
+    if len(frames) < (4 if steady_from_s is None else 1):
         raise EngineError(f"{directory}: {len(frames)} dump frames; a run needs several to be analysed")
     times = np.array([f.timestep * dt for f in frames])
 
@@ -165,29 +187,43 @@ def reduce_run(directory: str | Path) -> DemResult:
                 sign = 1.0 if name == "hood" else -1.0  # the hood runs towards decreasing θ
                 crossed = (sign * ta[ia] > sign * mid) & (sign * tb[ib] <= sign * mid) & ina[ia] & inb[ib]
             flows[name][k] = float(np.sum(b["mass"][ib][crossed])) / (times[k] - times[k - 1])
-    t0, plateaus = 0.0, {}
-    for name in sections:
-        try:
-            start, t1, plateaus[name] = steady_window(times, flows[name])
-        except ValueError as exc:
-            where = f"the {name}" if name != "level" else f"z = {z_level:.2f} m"
-            raise EngineError(f"{directory}: the stream never reaches a steady flow through {where} ({exc}); "
-                              "run longer (dem.duration_s) or check the geometry") from None
-        t0 = max(t0, start)
     flow_zone = sections[0]
-    flow, plateau = flows[flow_zone], plateaus[flow_zone]
-
     warnings: list[str] = []
-    feed = manifest.get("mass_flow_kgs")
-    if feed and abs(plateau - feed) > 0.1 * feed:
-        warnings.append(f"steady flow through the {flow_zone} is {plateau:.3f} kg/s against a feed of {feed:.3f} kg/s")
+    if steady_from_s is None:
+        t0, plateaus = 0.0, {}
+        for name in sections:
+            try:
+                start, t1, plateaus[name] = steady_window(times, flows[name])
+            except ValueError as exc:
+                where = f"the {name}" if name != "level" else f"z = {z_level:.2f} m"
+                raise EngineError(f"{directory}: the stream never reaches a steady flow through {where} ({exc}); "
+                                  "run longer (dem.duration_s) or check the geometry") from None
+            t0 = max(t0, start)
+        flow, plateau = flows[flow_zone], plateaus[flow_zone]
+        feed = manifest.get("mass_flow_kgs")
+        if feed and abs(plateau - feed) > 0.1 * feed:
+            warnings.append(f"steady flow through the {flow_zone} is {plateau:.3f} kg/s against a feed of {feed:.3f} kg/s")
+    else:
+        if not np.any(times >= steady_from_s):
+            raise EngineError(f"{directory}: no dump frame at or after the given steady start {steady_from_s:g} s "
+                              f"(the last is at {times[-1]:g} s)")
+        t0, t1, flow = float(steady_from_s), float(times[-1]), flows[flow_zone]
+        warnings.append(f"steady window given from {t0:g} s, not found from the flow")
+        interval = float(manifest.get("dump_every") or 0) * dt
+        if interval > 0 and times[0] > 1.5 * interval:
+            # Who has touched a surface is known only from the frames seen: without the
+            # run's start, strays that left the hood earlier pass for free stream.
+            warnings.append(f"the dump series starts at {times[0]:.3g} s, not at the run's start: particles that met "
+                            "a surface before it count as free stream, so the envelope is not to be trusted")
 
     # --- liner layers and the free stream, over the steady window
     thetas: dict[str, list] = {k: [] for k in arcs}
     speeds: dict[str, list] = {k: [] for k in arcs}
+    layer_ids: dict[str, list] = {k: [] for k in arcs}
+    layer_t: dict[str, list] = {k: [] for k in arcs}
     touched = np.array([], dtype=float)  # ids that have met a surface, sorted
     first_contact_x: list = []
-    env_x, env_z = [], []
+    env_x, env_z, env_id, env_t = [], [], [], []
     beta = math.radians(manifest["inclination_deg"])
     x_tangent = -manifest["belt_radius_m"] * math.sin(beta)
     used = 0
@@ -201,6 +237,8 @@ def reduce_run(directory: str | Path) -> DemResult:
                 speed = np.hypot(f["vx"], f["vz"])[layer]
                 thetas[kind].append(theta[layer])
                 speeds[kind].append(speed)
+                layer_ids[kind].append(ids[layer])
+                layer_t[kind].append(np.full(speed.size, t))
         was_touched = np.isin(ids, touched, assume_unique=True)
         if arcs and near.any():
             fresh = near & ~was_touched
@@ -214,23 +252,30 @@ def reduce_run(directory: str | Path) -> DemResult:
                 free &= f["z"] > manifest["receiving_surface_z_m"] + 2 * d
             env_x.append(f["x"][free])
             env_z.append(f["z"][free])
+            env_id.append(ids[free])
+            env_t.append(np.full(env_x[-1].size, t))
 
-    tables = {}
+    tables, layer_samples = {}, {}
     for kind, arc in arcs.items():
         th = np.concatenate(thetas[kind]) if thetas[kind] else np.array([])
         sp = np.concatenate(speeds[kind]) if speeds[kind] else np.array([])
         tables[kind] = bin_speeds(kind, th, sp, theta_range_deg=(arc["theta_start_deg"], arc["theta_end_deg"]),
                                   source=str(directory))
+        layer_samples[kind] = pd.DataFrame({
+            "id": _ints(layer_ids[kind]), "t_s": _floats(layer_t[kind]), "theta_deg": th, "speed_mps": sp})
         if th.size == 0:
             warnings.append(f"no particles rode the {kind} in the steady window")
     ex = np.concatenate(env_x) if env_x else np.array([])
     ez = np.concatenate(env_z) if env_z else np.array([])
+    eid, et = _ints(env_id), _floats(env_t)
     if first_contact_x:
         # The free stream ends where it meets the first surface: strays that fall clear
         # of the hood (or bounce off it unseen) would otherwise widen the envelope.
         x_cut = float(np.percentile(np.concatenate(first_contact_x), 10))
-        ez, ex = ez[ex < x_cut], ex[ex < x_cut]
+        keep = ex < x_cut
+        ez, ex, eid, et = ez[keep], ex[keep], eid[keep], et[keep]
     envelope = _envelope(ex, ez, d, str(directory))
+    free_points = pd.DataFrame({"id": eid, "t_s": et, "x_m": ex, "z_m": ez})
 
     last = frames[-1]
     in_domain = float(np.sum(last["mass"])) if last.n_atoms else 0.0
@@ -242,7 +287,17 @@ def reduce_run(directory: str | Path) -> DemResult:
     if inserted > 0 and lost > LOST_TOLERANCE * inserted:
         warnings.append(f"{lost:.3f} kg ({100 * lost / inserted:.1f} %) of the inserted mass left the domain "
                         "outside the sink: particles lost")
-    return DemResult(directory, manifest, times, flow, t0, t1, tables, envelope, balance, used, warnings)
+    return DemResult(directory, manifest, times, flow, t0, t1, tables, envelope, balance, used, warnings,
+                     layer_samples=layer_samples, free_points=free_points)
+
+
+def _ints(parts: list) -> np.ndarray:
+    """Concatenated particle ids (dumps write them as floats) as integers."""
+    return np.concatenate(parts).astype(np.int64) if parts else np.array([], dtype=np.int64)
+
+
+def _floats(parts: list) -> np.ndarray:
+    return np.concatenate(parts).astype(float) if parts else np.array([], dtype=float)
 
 
 def _envelope(x: np.ndarray, z: np.ndarray, d: float, source: str) -> Optional[Envelope]:

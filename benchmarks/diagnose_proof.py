@@ -1,0 +1,466 @@
+"""The proof of ``chute diagnose`` on concealed effects (issue 5) - long, not part of ``make test``.
+
+    python benchmarks/diagnose_proof.py [--cases CASE ...] [--effects NAME ...] [--seeds 3] [--nulls 5]
+                                        [--null-dem-runs N] [--strength NAME=VALUE ...] [--jobs 1] [--fresh]
+
+For each case of the proof (default: ``cases/diagnose/smoke_transfer*.yaml``):
+
+1. one baseline DEM run of the case as written (``chute dem run`` + ``chute dem analyse``)
+   into ``out/diagnose_proof/<case>/base``: the simulation ``chute diagnose`` compares with;
+2. for every effect of :data:`chutecli.analysis.effects.EFFECTS` at the strength of
+   :data:`STRENGTHS` and every seed 1..``--seeds``: ``chute synth CASE --effect NAME=VALUE
+   --seed K`` (a DEM run with the effect switched on, sampled the way the rig records);
+   and ``--nulls`` nulls (no effect, seeds 101, 102, ...: only the DEM insertion and the
+   sampling differ from the baseline).  ``--null-dem-runs M`` (< nulls) makes the nulls
+   beyond the first M resample those M DEM runs with their own seeds (``--dem-from``):
+   cheaper, but such nulls share a DEM realisation and test the sampling more than the DEM
+   scatter;
+3. ``chute diagnose <synth>/case.yaml --dem <base> --out <synth>/diagnosis`` on each, read
+   back from ``diagnosis.json`` (``verdict``: an effect, ``none`` or ``ambiguous``;
+   ``candidates``: ``effect``, ``value``, ``interval``, ``range``, ``delta_bic``;
+   ``indistinguishable``: groups of effect names).  The runner never reads the synth
+   folder's sealed truth.json for the diagnosis - only to score it afterwards.
+
+Writes to ``out/diagnose_proof/``: ``runs.csv`` (one row per synthetic recording: truth,
+concealed value, seed, verdict, ambiguous group, recovered value with its interval, wall
+times), ``confusion.csv`` (true effect x verdict counts; ``ambiguous`` counted in total and
+by whether the truth is inside the ambiguous group), ``summary.json`` (false-alarm rate of
+the nulls with a Wilson 95 % interval, wall times) and ``proof.md`` (the tables for the
+README, also printed).  DEM runs already complete in ``out/diagnose_proof`` are reused
+unless ``--fresh``; the diagnoses are always run again.  Each LIGGGHTS run uses one
+process; ``--jobs`` runs that many at once (the machine has 2 cores shared with other work).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import shutil
+import statistics
+import subprocess
+import sys
+import time
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Callable, Iterable, Optional, Sequence
+
+ROOT = Path(__file__).resolve().parents[1]
+if str(ROOT) not in sys.path:
+    sys.path.insert(0, str(ROOT))
+
+OUT = ROOT / "out" / "diagnose_proof"
+CHUTE = [sys.executable, "-m", "chutecli", "-q"]
+DEFAULT_CASES = ("cases/diagnose/smoke_transfer.yaml", "cases/diagnose/smoke_transfer_10tph.yaml")
+NULL_SEED_BASE = 100  # nulls use seeds 101, 102, ...: never an effect run's insertion seed
+VERDICTS_EXTRA = ("none", "ambiguous", "ambiguous (truth in group)", "failed")
+
+
+def _cohesion(case) -> float:
+    from chutecli.analysis.effects import EFFECTS
+
+    return 0.25 * EFFECTS["cohesion"].physical_range(case)[1]
+
+
+#: One plausible strength per effect (a function of the case where the effect's scale is).
+STRENGTHS: dict[str, Callable] = {
+    # the bench (sphericity-based) terminal velocity 6.675 m/s at face value: the drag the
+    # paper's conclusions suspect, acting on a single pellet in still air
+    "air_drag": lambda case: 1.0,
+    # 0.282 -> 0.367 (15.75 -> 20.1 deg): inside the +-5 deg a liner's wall friction scatters
+    # by between samples and tests; the size of gap the paper's mu_E = 0.551 fit points to
+    "wall_friction": lambda case: 1.3,
+    # 70 % of the particles roll instead of the case's 20 %: the mirror of the paper's
+    # thin-stream observation (30 % roll), a round hard pellet; large on purpose, as the
+    # paper calls restraint the parameter with the most impact
+    "rolling_resistance": lambda case: 0.3,
+    # 10 % slip of the burden on the belt at discharge: inside the 0-15 % range, enough to
+    # move the throw by a few mm at the hood and the impact speed by 0.2 m/s
+    "belt_slip": lambda case: 0.9,
+    # a quarter of the physical range's upper end (half the burden's weight per area):
+    # a damp, slightly sticky pellet, well short of one that would not leave the belt
+    "cohesion": _cohesion,
+    # K_v 2.5 x the case's (0.4 -> 1.0; DEM: 2.5 x the feed): inside the 0.2-1.2 range rather
+    # than on its end, so that a correct recovery is not confused with a fit stuck at a bound
+    "stream_depth": lambda case: 2.5 * case.chute_flow.k_v,
+}
+
+
+@dataclass
+class Job:
+    """One synthetic recording of the proof and its diagnosis."""
+
+    case: str
+    truth: str  # an effect name or "none"
+    value: Optional[float]
+    seed: int
+    out: Path
+    dem_from: Optional[Path] = None
+    synth_wall_s: Optional[float] = None
+    dem_wall_s: Optional[float] = None
+    diagnose_wall_s: Optional[float] = None
+    error: Optional[str] = None
+
+
+@dataclass
+class Record:
+    """What the diagnosis said about one synthetic recording, scored against its truth."""
+
+    case: str
+    truth: str
+    verdict: str  # an effect name, "none", "ambiguous" or "failed"
+    group: Optional[list[str]] = None  # the ambiguous group (containing the truth, if one does)
+    value: Optional[float] = None  # the concealed value
+    seed: Optional[int] = None
+    recovered: Optional[float] = None
+    interval: Optional[list[float]] = None
+    delta_bic: Optional[float] = None
+    dem_reused: bool = False
+    synth_wall_s: Optional[float] = None
+    dem_wall_s: Optional[float] = None
+    diagnose_wall_s: Optional[float] = None
+    error: Optional[str] = None
+
+    @property
+    def truth_in_group(self) -> bool:
+        return self.verdict == "ambiguous" and bool(self.group) and self.truth in self.group
+
+    @property
+    def covered(self) -> Optional[bool]:
+        if self.interval is None or self.value is None or len(self.interval) != 2:
+            return None
+        lo, hi = self.interval
+        return lo is not None and hi is not None and lo <= self.value <= hi
+
+
+# ---------------------------------------------------------------------------- bookkeeping (pure)
+def ambiguous_group(truth: str, indistinguishable: Sequence[Sequence[str]]) -> Optional[list[str]]:
+    """The group an ``ambiguous`` verdict is scored against: the one holding the truth, else the first."""
+    groups = [list(g) for g in indistinguishable or [] if g]
+    for g in groups:
+        if truth in g:
+            return g
+    return groups[0] if groups else None
+
+
+def record_from_diagnosis(job: Job, diagnosis: Optional[dict], dem_reused: bool = False) -> Record:
+    """Score one diagnosis.json against the job's truth (``diagnosis`` None: the run failed)."""
+    base = dict(case=job.case, truth=job.truth, value=job.value, seed=job.seed, dem_reused=dem_reused,
+                synth_wall_s=job.synth_wall_s, dem_wall_s=job.dem_wall_s, diagnose_wall_s=job.diagnose_wall_s)
+    if diagnosis is None:
+        return Record(verdict="failed", error=job.error, **base)
+    verdict = str(diagnosis.get("verdict"))
+    group = ambiguous_group(job.truth, diagnosis.get("indistinguishable") or []) if verdict == "ambiguous" else None
+    found = next((c for c in diagnosis.get("candidates") or [] if c.get("effect") == job.truth), None)
+    interval = found.get("interval") if found else None
+    return Record(verdict=verdict, group=group,
+                  recovered=None if found is None else found.get("value"),
+                  interval=None if interval is None else list(interval),
+                  delta_bic=None if found is None else found.get("delta_bic"), **base)
+
+
+def confusion(records: Iterable[Record], effects: Sequence[str]) -> list[dict]:
+    """True effect x verdict counts, one row per truth (effects in order, then ``none``).
+
+    Columns: ``truth``, one per effect name, ``none``, ``ambiguous`` (all ambiguous
+    verdicts), ``ambiguous (truth in group)`` (the subset whose group holds the truth),
+    ``failed`` and ``runs``.  A verdict that is not a known effect, ``none``, ``ambiguous``
+    or ``failed`` counts as ``failed``.
+    """
+    records = list(records)
+    columns = [*effects, *VERDICTS_EXTRA]
+    truths = [e for e in effects if any(r.truth == e for r in records)]
+    truths += sorted({r.truth for r in records} - set(truths) - {"none"})
+    if any(r.truth == "none" for r in records):
+        truths.append("none")
+    rows = []
+    for t in truths:
+        row = {"truth": t, **{c: 0 for c in columns}, "runs": 0}
+        for r in records:
+            if r.truth != t:
+                continue
+            row["runs"] += 1
+            v = r.verdict if r.verdict in columns else "failed"
+            row[v] += 1
+            if r.truth_in_group:
+                row["ambiguous (truth in group)"] += 1
+        rows.append(row)
+    return rows
+
+
+def wilson_interval(k: int, n: int, z: float = 1.96) -> tuple[Optional[float], Optional[float]]:
+    """Wilson score interval of a proportion k/n (95 % for z = 1.96); (None, None) for n = 0."""
+    if n == 0:
+        return None, None
+    p = k / n
+    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
+    return max(0.0, centre - half), min(1.0, centre + half)
+
+
+def false_alarms(records: Iterable[Record]) -> dict:
+    """Nulls whose verdict is not ``none`` (``ambiguous`` is an alarm too); failed runs left out."""
+    nulls = [r for r in records if r.truth == "none" and r.verdict != "failed"]
+    k = sum(r.verdict != "none" for r in nulls)
+    lo, hi = wilson_interval(k, len(nulls))
+    return {"nulls": len(nulls), "false_alarms": k, "rate": k / len(nulls) if nulls else None,
+            "wilson95": [lo, hi], "verdicts": sorted({r.verdict for r in nulls})}
+
+
+def scores(records: Iterable[Record]) -> dict[str, dict]:
+    """Per true effect: named exactly, ambiguous with the truth in the group, missed (none), wrong, failed."""
+    out: dict[str, dict] = {}
+    for r in records:
+        if r.truth == "none":
+            continue
+        s = out.setdefault(r.truth, {"runs": 0, "named": 0, "ambiguous_with_truth": 0, "missed": 0, "wrong": 0,
+                                     "failed": 0, "concealed": [], "recovered": [], "covered": 0, "with_interval": 0})
+        s["runs"] += 1
+        if r.verdict == "failed":
+            s["failed"] += 1
+        elif r.verdict == r.truth:
+            s["named"] += 1
+        elif r.truth_in_group:
+            s["ambiguous_with_truth"] += 1
+        elif r.verdict == "none":
+            s["missed"] += 1
+        else:
+            s["wrong"] += 1
+        if r.value is not None:
+            s["concealed"].append(r.value)
+        if r.recovered is not None:
+            s["recovered"].append(r.recovered)
+        if r.covered is not None:
+            s["with_interval"] += 1
+            s["covered"] += bool(r.covered)
+    return out
+
+
+def _fmt(x, spec: str = ".3g") -> str:
+    return "-" if x is None else format(x, spec)
+
+
+def markdown(records: Sequence[Record], effects: Sequence[str], timing: dict) -> str:
+    """The proof's tables for the README."""
+    cols = [*effects, *VERDICTS_EXTRA]
+    lines = ["Verdicts of `chute diagnose` on synthetic recordings (rows: the concealed effect; "
+             "`ambiguous (truth in group)` is the part of `ambiguous` whose group holds the truth):", "",
+             "| concealed | " + " | ".join(cols) + " | runs |", "|---|" + "---|" * (len(cols) + 1)]
+    for row in confusion(records, effects):
+        lines.append(f"| {row['truth']} | " + " | ".join(str(row[c]) for c in cols) + f" | {row['runs']} |")
+    fa = false_alarms(records)
+    lo, hi = fa["wilson95"]
+    lines += ["", f"False alarms on nulls: {fa['false_alarms']} of {fa['nulls']}"
+              + (f" ({100 * fa['rate']:.0f} %, Wilson 95 % interval {100 * lo:.0f}-{100 * hi:.0f} %)"
+                 if fa["nulls"] else ""), "",
+              "| effect | concealed | recovered (median; min-max) | interval covers the concealed value | named | "
+              "ambiguous, truth in group | missed | wrong | failed |", "|---|---|---|---|---|---|---|---|---|"]
+    for name, s in scores(records).items():
+        rec = s["recovered"]
+        rec_text = f"{statistics.median(rec):.3g}; {min(rec):.3g}-{max(rec):.3g}" if rec else "-"
+        conc = sorted(set(round(v, 6) for v in s["concealed"]))
+        lines.append(f"| {name} | {', '.join(f'{v:g}' for v in conc) or '-'} | {rec_text} | "
+                     f"{s['covered']}/{s['with_interval']} | {s['named']}/{s['runs']} | {s['ambiguous_with_truth']} | "
+                     f"{s['missed']} | {s['wrong']} | {s['failed']} |")
+    lines += ["", "Wall times: " + ", ".join(f"{k} {_fmt(v, '.0f')} s" for k, v in timing.items())]
+    return "\n".join(lines) + "\n"
+
+
+# ---------------------------------------------------------------------------- running
+def _call(cmd: list[str], log: Path) -> tuple[int, float, str]:
+    """Run a command (cwd: the repository), its output to ``log``; exit code, wall time, last line."""
+    t0 = time.monotonic()
+    log.parent.mkdir(parents=True, exist_ok=True)
+    with open(log, "w") as fh:
+        code = subprocess.call(cmd, cwd=ROOT, stdout=fh, stderr=subprocess.STDOUT)
+    lines = [ln for ln in log.read_text(errors="replace").splitlines() if ln.strip()]
+    return code, time.monotonic() - t0, lines[-1] if lines else ""
+
+
+def baseline(case: Path, out: Path, fresh: bool) -> dict:
+    """The case as written, run and analysed once (reused when complete and not --fresh)."""
+    base = out / "base"
+    if fresh and base.exists():
+        shutil.rmtree(base)
+    if not (base / "summary.json").is_file():
+        code, wall, last = _call(CHUTE + ["dem", "run", str(case), "--out", str(base), "--no-analyse", "--overwrite"],
+                                 out / "base.log")
+        if code != 0:
+            raise SystemExit(f"baseline DEM run of {case} failed: {last} (log {out / 'base.log'})")
+        code, _, last = _call(CHUTE + ["dem", "analyse", str(base)], out / "base_analyse.log")
+        if code != 0:
+            raise SystemExit(f"analysis of the baseline {base} failed: {last}")
+    manifest = json.loads((base / "run.json").read_text())
+    summary = json.loads((base / "summary.json").read_text())
+    envelope_rows = len((base / "dem_trajectory.csv").read_text().splitlines()) - 1
+    zones = (["trajectory"] if envelope_rows > 0 else []) + [z for z in ("hood", "spoon") if z in summary["zones"]]
+    return {"directory": str(base), "wall_time_s": manifest.get("wall_time_s"), "zones": zones,
+            "steady_window_s": summary["steady_window_s"]}
+
+
+def synth(job: Job, fresh: bool) -> Job:
+    if (job.out / "truth.json").is_file() and not fresh:
+        truth = json.loads((job.out / "truth.json").read_text())
+        same = (truth["effect"] == job.truth and truth["seed"] == job.seed
+                and (job.value is None or math.isclose(truth["value"], job.value, rel_tol=1e-9)))
+        if same:  # made by an earlier run of the proof: reuse it
+            job.dem_wall_s = truth["dem"].get("wall_time_s")
+            job.synth_wall_s = truth["dem"].get("synth_time_s")
+            return job
+    cmd = CHUTE + ["synth", job.case, "--out", str(job.out), "--seed", str(job.seed), "--overwrite"]
+    if job.truth != "none" and job.dem_from is None:
+        cmd += ["--effect", f"{job.truth}={job.value!r}"]
+    if job.dem_from is not None:
+        cmd += ["--dem-from", str(job.dem_from)]
+    code, wall, last = _call(cmd, job.out.parent / f"{job.out.name}.synth.log")
+    job.synth_wall_s = wall
+    if code != 0:
+        job.error = f"chute synth: {last}"
+    else:
+        job.dem_wall_s = json.loads((job.out / "truth.json").read_text())["dem"].get("wall_time_s")
+    return job
+
+
+def diagnose(job: Job, base: Path, timeout_s: float) -> tuple[Job, Optional[dict]]:
+    if job.error:
+        return job, None
+    out = job.out / "diagnosis"
+    shutil.rmtree(out, ignore_errors=True)
+    cmd = CHUTE + ["diagnose", str(job.out / "case.yaml"), "--dem", str(base), "--out", str(out)]
+    log = job.out.parent / f"{job.out.name}.diagnose.log"
+    t0 = time.monotonic()
+    try:
+        with open(log, "w") as fh:
+            code = subprocess.call(cmd, cwd=ROOT, stdout=fh, stderr=subprocess.STDOUT, timeout=timeout_s)
+    except subprocess.TimeoutExpired:
+        job.error = f"chute diagnose ran past {timeout_s:g} s"
+        return job, None
+    job.diagnose_wall_s = time.monotonic() - t0
+    if code != 0 or not (out / "diagnosis.json").is_file():
+        lines = [ln for ln in log.read_text(errors="replace").splitlines() if ln.strip()]
+        job.error = f"chute diagnose exited {code}: {lines[-1] if lines else ''}"
+        return job, None
+    return job, json.loads((out / "diagnosis.json").read_text())
+
+
+def plan(case_path: Path, case, out: Path, effects: Sequence[str], strengths: dict, seeds: int, nulls: int,
+         null_dem_runs: Optional[int]) -> list[Job]:
+    """The synthetic recordings of one case: effects x seeds, then the nulls."""
+    jobs = []
+    for name in effects:
+        value = float(strengths[name](case))
+        for k in range(1, seeds + 1):
+            jobs.append(Job(str(case_path), name, value, k, out / f"{name}_s{k}"))
+    m = nulls if null_dem_runs is None else max(1, min(null_dem_runs, nulls))
+    for i in range(1, nulls + 1):
+        dem_from = None if i <= m else out / f"null_s{NULL_SEED_BASE + (i - 1) % m + 1}" / "dem"
+        jobs.append(Job(str(case_path), "none", None, NULL_SEED_BASE + i, out / f"null_s{NULL_SEED_BASE + i}", dem_from))
+    return jobs
+
+
+def _parse_strengths(items: Sequence[str]) -> dict[str, float]:
+    out = {}
+    for item in items:
+        name, sep, value = item.partition("=")
+        if not sep:
+            raise SystemExit(f"--strength: expected NAME=VALUE, got {item!r}")
+        out[name.strip()] = float(value)
+    return out
+
+
+def main(argv: Optional[Sequence[str]] = None) -> int:
+    from chutecli.analysis.effects import EFFECTS
+    from chutecli.spec.loader import load_case
+
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--cases", nargs="+", default=[c for c in DEFAULT_CASES if (ROOT / c).is_file()])
+    ap.add_argument("--effects", nargs="+", default=list(EFFECTS), choices=list(EFFECTS), metavar="NAME")
+    ap.add_argument("--seeds", type=int, default=3, help="seeds per effect")
+    ap.add_argument("--nulls", type=int, default=5, help="null recordings (no effect, new seed) per case")
+    ap.add_argument("--null-dem-runs", type=int, default=None,
+                    help="DEM runs behind the nulls (default: one per null); the rest resample them")
+    ap.add_argument("--strength", action="append", default=[], metavar="NAME=VALUE",
+                    help="override an effect's strength (repeatable)")
+    ap.add_argument("--jobs", type=int, default=1, help="runs at once (each LIGGGHTS run uses one process)")
+    ap.add_argument("--diagnose-timeout", type=float, default=3600.0, help="seconds per chute diagnose")
+    ap.add_argument("--out", type=Path, default=OUT)
+    ap.add_argument("--fresh", action="store_true", help="rerun DEM runs already complete in --out")
+    args = ap.parse_args(argv)
+    given = _parse_strengths(args.strength)
+    unknown = set(given) - set(EFFECTS)
+    if unknown:
+        raise SystemExit(f"--strength: unknown effect(s) {', '.join(sorted(unknown))}")
+    strengths = {**STRENGTHS, **{k: (lambda case, v=v: v) for k, v in given.items()}}
+
+    t_start = time.monotonic()
+    records: list[Record] = []
+    bases = {}
+    for case_text in args.cases:
+        case_path = Path(case_text)
+        case = load_case(ROOT / case_path if not case_path.is_absolute() else case_path)
+        out = args.out / case_path.stem
+        out.mkdir(parents=True, exist_ok=True)
+        print(f"[{case_path.stem}] baseline DEM run ...", flush=True)
+        bases[case_path.stem] = base = baseline(case_path, out, args.fresh)
+        base["strengths"] = {name: float(strengths[name](case)) for name in args.effects}
+        print(f"[{case_path.stem}] baseline: {base['wall_time_s']:.1f} s, zones {', '.join(base['zones'])}", flush=True)
+        jobs = plan(case_path, case, out, args.effects, strengths, args.seeds, args.nulls, args.null_dem_runs)
+        running = [j for j in jobs if j.dem_from is None]
+        resampled = [j for j in jobs if j.dem_from is not None]
+        with ThreadPoolExecutor(max(1, args.jobs)) as pool:
+            for j in pool.map(lambda j: synth(j, args.fresh), running):
+                print(f"[{case_path.stem}] synth {j.out.name}: {j.error or f'{j.synth_wall_s:.0f} s'}", flush=True)
+        for j in resampled:
+            synth(j, args.fresh)
+        with ThreadPoolExecutor(max(1, args.jobs)) as pool:
+            for j, diagnosis in pool.map(lambda j: diagnose(j, Path(base["directory"]), args.diagnose_timeout), jobs):
+                r = record_from_diagnosis(j, diagnosis, dem_reused=j.dem_from is not None)
+                records.append(r)
+                print(f"[{case_path.stem}] {j.out.name}: verdict {r.verdict}"
+                      + (f" ({r.error})" if r.error else ""), flush=True)
+
+    args.out.mkdir(parents=True, exist_ok=True)
+    _write_csv(args.out / "runs.csv", [_run_row(r) for r in records])
+    _write_csv(args.out / "confusion.csv", confusion(records, args.effects))
+    synth_times = [r.synth_wall_s for r in records if r.synth_wall_s is not None and not r.dem_reused]
+    diag_times = [r.diagnose_wall_s for r in records if r.diagnose_wall_s is not None and r.verdict != "failed"]
+    timing = {
+        "baseline DEM run (median over cases)": statistics.median([b["wall_time_s"] for b in bases.values()]) if bases else None,
+        "chute synth with its DEM run (median)": statistics.median(synth_times) if synth_times else None,
+        "chute diagnose (median)": statistics.median(diag_times) if diag_times else None,
+        "whole proof": time.monotonic() - t_start,
+    }
+    summary = {"cases": bases, "effects": args.effects, "seeds": args.seeds, "nulls": args.nulls, "null_dem_runs": args.null_dem_runs,
+               "false_alarms": false_alarms(records), "scores": scores(records), "timing_s": timing,
+               "command": " ".join(["python", "benchmarks/diagnose_proof.py", *(argv if argv is not None else sys.argv[1:])])}
+    (args.out / "summary.json").write_text(json.dumps(summary, indent=2, default=str) + "\n")
+    text = markdown(records, args.effects, timing)
+    (args.out / "proof.md").write_text(text)
+    print(text)
+    return 0
+
+
+def _run_row(r: Record) -> dict:
+    d = asdict(r)
+    d["group"] = "|".join(r.group) if r.group else ""
+    d["interval"] = "" if r.interval is None else f"{r.interval[0]}..{r.interval[1]}"
+    d["truth_in_group"] = r.truth_in_group
+    d["covered"] = r.covered
+    return d
+
+
+def _write_csv(path: Path, rows: list[dict]) -> None:
+    import csv
+
+    fields: list[str] = []
+    for row in rows:
+        fields += [k for k in row if k not in fields]
+    with open(path, "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=fields)
+        w.writeheader()
+        w.writerows(rows)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

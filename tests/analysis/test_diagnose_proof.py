@@ -1,0 +1,112 @@
+"""Bookkeeping of the proof runner (benchmarks/diagnose_proof.py): confusion matrix, false
+alarms, recovered values, from hand-written records (no DEM, no diagnosis run)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from benchmarks.diagnose_proof import (
+    Job,
+    Record,
+    ambiguous_group,
+    confusion,
+    false_alarms,
+    markdown,
+    plan,
+    record_from_diagnosis,
+    scores,
+    wilson_interval,
+)
+from chutecli.spec.loader import load_case
+from tests.conftest import CASES
+
+EFFECTS = ["air_drag", "wall_friction", "belt_slip"]
+
+
+def _records() -> list[Record]:
+    r = [
+        Record("c", "air_drag", "air_drag", value=1.0, recovered=1.1, interval=[0.8, 1.4]),
+        Record("c", "air_drag", "ambiguous", group=["air_drag", "wall_friction"], value=1.0, recovered=2.0,
+               interval=[1.5, 2.5]),
+        Record("c", "air_drag", "none", value=1.0),
+        Record("c", "wall_friction", "ambiguous", group=["air_drag", "belt_slip"], value=1.3),
+        Record("c", "wall_friction", "belt_slip", value=1.3),
+        Record("c", "wall_friction", "failed", value=1.3, error="chute diagnose exited 2"),
+        Record("c", "none", "none"),
+        Record("c", "none", "none"),
+        Record("c", "none", "ambiguous", group=["belt_slip", "air_drag"]),
+        Record("c", "none", "wall_friction"),
+        Record("c", "none", "failed"),
+        Record("c", "none", "something odd"),
+    ]
+    return r
+
+
+def test_confusion_counts_ambiguous_in_total_and_by_truth_in_group():
+    rows = {row["truth"]: row for row in confusion(_records(), EFFECTS)}
+    assert list(rows) == ["air_drag", "wall_friction", "none"]  # effects in order, nulls last
+    a = rows["air_drag"]
+    assert (a["air_drag"], a["ambiguous"], a["ambiguous (truth in group)"], a["none"], a["runs"]) == (1, 1, 1, 1, 3)
+    w = rows["wall_friction"]
+    assert (w["ambiguous"], w["ambiguous (truth in group)"], w["belt_slip"], w["failed"], w["runs"]) == (1, 0, 1, 1, 3)
+    n = rows["none"]
+    # an unknown verdict counts as failed; "none" is never inside an ambiguous group
+    assert (n["none"], n["ambiguous"], n["ambiguous (truth in group)"], n["wall_friction"], n["failed"]) == (2, 1, 0, 1, 2)
+    for row in rows.values():
+        assert sum(row[c] for c in [*EFFECTS, "none", "ambiguous", "failed"]) == row["runs"]
+
+
+def test_false_alarms_leave_failed_runs_out():
+    fa = false_alarms(_records())
+    # 5 nulls that ran (one failed; "something odd" ran but is no "none"): 3 alarms
+    assert (fa["nulls"], fa["false_alarms"]) == (5, 3) and fa["rate"] == pytest.approx(0.6)
+    lo, hi = fa["wilson95"]
+    assert 0.2 < lo < 0.6 < hi < 0.95
+    assert false_alarms([])["rate"] is None
+
+
+def test_wilson_interval_reference_values():
+    # 0 of 10: (0, 0.2775); 5 of 10: (0.2366, 0.7634) (Wilson 1927; standard tables)
+    assert wilson_interval(0, 10) == pytest.approx((0.0, 0.2775), abs=1e-4)
+    assert wilson_interval(5, 10) == pytest.approx((0.2366, 0.7634), abs=1e-4)
+
+
+def test_scores_and_recovery():
+    s = scores(_records())
+    assert set(s) == {"air_drag", "wall_friction"}
+    a = s["air_drag"]
+    assert (a["named"], a["ambiguous_with_truth"], a["missed"], a["wrong"], a["runs"]) == (1, 1, 1, 0, 3)
+    assert a["recovered"] == [1.1, 2.0] and (a["covered"], a["with_interval"]) == (1, 2)
+    w = s["wall_friction"]
+    assert (w["named"], w["ambiguous_with_truth"], w["wrong"], w["failed"]) == (0, 0, 2, 1)
+    text = markdown(_records(), EFFECTS, {"whole proof": 12.0})
+    assert "| air_drag | 1 | 0 | 0 | 1 | 1 | 1 | 0 | 3 |" in text
+    assert "False alarms on nulls: 3 of 5 (60 %" in text and "whole proof 12 s" in text
+
+
+def test_record_from_a_diagnosis_json():
+    job = Job("c.yaml", "air_drag", 1.0, 2, Path("x"), diagnose_wall_s=3.0)
+    diagnosis = {"verdict": "ambiguous", "indistinguishable": [["belt_slip", "cohesion"], ["wall_friction", "air_drag"]],
+                 "candidates": [{"effect": "wall_friction", "value": 1.2, "interval": [1.1, 1.3], "delta_bic": -8},
+                                {"effect": "air_drag", "value": 0.9, "interval": [0.6, 1.2], "delta_bic": -7.5}]}
+    r = record_from_diagnosis(job, diagnosis)
+    assert r.group == ["wall_friction", "air_drag"] and r.truth_in_group
+    assert (r.recovered, r.interval, r.delta_bic, r.covered) == (0.9, [0.6, 1.2], -7.5, True)
+    assert r.diagnose_wall_s == 3.0
+    assert ambiguous_group("air_drag", [["belt_slip"]]) == ["belt_slip"] and ambiguous_group("x", []) is None
+    failed = record_from_diagnosis(Job("c.yaml", "none", None, 101, Path("y"), error="no such command"), None)
+    assert failed.verdict == "failed" and failed.error == "no such command"
+    named = record_from_diagnosis(job, {"verdict": "air_drag", "candidates": [], "indistinguishable": []})
+    assert named.verdict == "air_drag" and named.recovered is None and named.group is None
+
+
+def test_plan_seeds_and_cheap_nulls(tmp_path):
+    case = load_case(CASES / "diagnose" / "smoke_transfer.yaml")
+    jobs = plan(Path("c.yaml"), case, tmp_path, ["air_drag"], {"air_drag": lambda c: 1.0}, seeds=2, nulls=3,
+                null_dem_runs=1)
+    assert [(j.truth, j.seed) for j in jobs] == [("air_drag", 1), ("air_drag", 2), ("none", 101), ("none", 102),
+                                                 ("none", 103)]
+    assert [j.dem_from for j in jobs[2:]] == [None, tmp_path / "null_s101" / "dem", tmp_path / "null_s101" / "dem"]
+    assert all(j.dem_from is None for j in plan(Path("c.yaml"), case, tmp_path, [], {}, 1, 3, None))
