@@ -101,6 +101,9 @@ class Job:
     dem_wall_s: Optional[float] = None
     diagnose_wall_s: Optional[float] = None
     error: Optional[str] = None
+    #: how much the concealed effect changed the DEM's own tables against the baseline run,
+    #: RMS over the bins in units of the diagnosis' error floor (what there was to find)
+    signal_floors: Optional[float] = None
 
 
 @dataclass
@@ -135,6 +138,33 @@ class Record:
 
 
 # ---------------------------------------------------------------------------- bookkeeping (pure)
+def dem_signal(run_dir: Path, base_dir: Path) -> Optional[float]:
+    """RMS change of the DEM tables of ``run_dir`` against ``base_dir`` in error floors.
+
+    Speeds in units of :func:`chutecli.analysis.uncertainty.speed_floor`, envelope limits
+    in :data:`~chutecli.analysis.uncertainty.ENVELOPE_FLOOR_M`, on the bins both runs have.
+    """
+    import numpy as np
+    import pandas as pd
+
+    from chutecli.analysis import uncertainty as unc
+
+    try:
+        a = pd.read_csv(run_dir / "dem_velocity.csv")
+        b = pd.read_csv(base_dir / "dem_velocity.csv")
+        ea = pd.read_csv(run_dir / "dem_trajectory.csv")
+        eb = pd.read_csv(base_dir / "dem_trajectory.csv")
+    except (OSError, pd.errors.EmptyDataError):
+        return None
+    m = a.merge(b, on=["zone", "theta_deg"], suffixes=("", "_base"))
+    z = list(((m.v_avg_mps - m.v_avg_mps_base) / unc.speed_floor(m.v_avg_mps_base)).dropna())
+    ea["x_m"], eb["x_m"] = ea.x_m.round(4), eb.x_m.round(4)
+    e = ea.merge(eb, on="x_m", suffixes=("", "_base"))
+    for col in ("z_lower_m", "z_upper_m"):
+        z += list(((e[col] - e[col + "_base"]) / unc.ENVELOPE_FLOOR_M).dropna())
+    return float(np.sqrt(np.mean(np.square(z)))) if z else None
+
+
 def ambiguous_group(truth: str, indistinguishable: Sequence[Sequence[str]]) -> Optional[list[str]]:
     """The group an ``ambiguous`` verdict is scored against: the one holding the truth, else the first."""
     groups = [list(g) for g in indistinguishable or [] if g]
@@ -215,7 +245,10 @@ def scores(records: Iterable[Record]) -> dict[str, dict]:
         if r.truth == "none":
             continue
         s = out.setdefault(r.truth, {"runs": 0, "named": 0, "ambiguous_with_truth": 0, "missed": 0, "wrong": 0,
-                                     "failed": 0, "concealed": [], "recovered": [], "covered": 0, "with_interval": 0})
+                                     "failed": 0, "concealed": [], "recovered": [], "covered": 0, "with_interval": 0,
+                                     "signal": []})
+        if r.signal_floors is not None:
+            s["signal"].append(r.signal_floors)
         s["runs"] += 1
         if r.verdict == "failed":
             s["failed"] += 1
@@ -254,13 +287,15 @@ def markdown(records: Sequence[Record], effects: Sequence[str], timing: dict) ->
     lines += ["", f"False alarms on nulls: {fa['false_alarms']} of {fa['nulls']}"
               + (f" ({100 * fa['rate']:.0f} %, Wilson 95 % interval {100 * lo:.0f}-{100 * hi:.0f} %)"
                  if fa["nulls"] else ""), "",
-              "| effect | concealed | recovered (median; min-max) | interval covers the concealed value | named | "
-              "ambiguous, truth in group | missed | wrong | failed |", "|---|---|---|---|---|---|---|---|---|"]
+              "| effect | concealed | DEM signal (RMS change of the DEM tables, in error floors) | "
+              "recovered (median; min-max) | interval covers the concealed value | named | "
+              "ambiguous, truth in group | missed | wrong | failed |", "|---|---|---|---|---|---|---|---|---|---|"]
     for name, s in scores(records).items():
         rec = s["recovered"]
         rec_text = f"{statistics.median(rec):.3g}; {min(rec):.3g}-{max(rec):.3g}" if rec else "-"
         conc = sorted(set(round(v, 6) for v in s["concealed"]))
-        lines.append(f"| {name} | {', '.join(f'{v:g}' for v in conc) or '-'} | {rec_text} | "
+        sig = f"{statistics.median(s['signal']):.2g}" if s["signal"] else "-"
+        lines.append(f"| {name} | {', '.join(f'{v:g}' for v in conc) or '-'} | {sig} | {rec_text} | "
                      f"{s['covered']}/{s['with_interval']} | {s['named']}/{s['runs']} | {s['ambiguous_with_truth']} | "
                      f"{s['missed']} | {s['wrong']} | {s['failed']} |")
     lines += ["", "Wall times: " + ", ".join(f"{k} {_fmt(v, '.0f')} s" for k, v in timing.items())]
@@ -416,6 +451,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         with ThreadPoolExecutor(max(1, args.jobs)) as pool:
             for j, diagnosis in pool.map(lambda j: diagnose(j, Path(base["directory"]), args.diagnose_timeout), jobs):
                 r = record_from_diagnosis(j, diagnosis, dem_reused=j.dem_from is not None)
+                r.signal_floors = dem_signal(j.out / "dem", Path(base["directory"]))
                 records.append(r)
                 print(f"[{case_path.stem}] {j.out.name}: verdict {r.verdict}"
                       + (f" ({r.error})" if r.error else ""), flush=True)

@@ -222,17 +222,23 @@ def deck_context(case: Case, meshes: dict[str, TriMesh], *, n_procs: int = 1) ->
     dt = plan.timestep_s
 
     beta = math.radians(fc.inclination_deg)
-    vb = fc.belt_speed_mps
+    # Belt slip: the burden moves at slip x belt speed. The burden cannot tell a slipping
+    # belt from a slower one, so the feed belt, the pulley and the insertion all move
+    # at that speed (slowing the pulley alone does nothing at high speed: the stream
+    # leaves at the tangent point before the pulley can hold it back).
+    slip = dem.belt_slip_factor
+    vb = slip * fc.belt_speed_mps
+    slip_note = f" x dem.belt_slip_factor = {slip:g}" if slip != 1.0 else ""
     mesh_entries = []
     for name in meshes:
         if name == "feed_belt":
             motion = f"surface_vel {fmt(vb * math.cos(beta))} 0.0 {fmt(vb * math.sin(beta))}"
-            comment = f"feed_conveyor.belt_speed_mps = {vb:g} along the {fc.inclination_deg:g} deg incline"
+            comment = f"feed_conveyor.belt_speed_mps = {fc.belt_speed_mps:g}{slip_note} along the {fc.inclination_deg:g} deg incline"
             liner = fc.liner
         elif name == "pulley":
-            omega = dem.belt_slip_factor * vb / fc.belt_radius_m
+            omega = vb / fc.belt_radius_m
             motion = f"surface_ang_vel origin 0.0 0.0 0.0 axis 0.0 1.0 0.0 omega {fmt(omega)}"
-            comment = f"head pulley turning at belt speed x dem.belt_slip_factor = {dem.belt_slip_factor:g}"
+            comment = f"head pulley turning at belt speed x dem.belt_slip_factor = {slip:g}"
             liner = fc.liner
         elif name == "receiving_belt":
             rc = case.receiving_conveyor

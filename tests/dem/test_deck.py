@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import jinja2
 import numpy as np
 import pytest
@@ -116,3 +118,17 @@ def test_insertion_rate_and_velocity_follow_the_case():
     vx, vy, vz = ctx["insert_velocity"]
     assert np.hypot(vx, vz) == pytest.approx(2.0) and vy == 0
     assert np.degrees(np.arctan2(vz, vx)) == pytest.approx(5.0)
+
+
+def test_belt_slip_slows_belt_pulley_and_insertion_alike(paper_case_dict):
+    # the burden moves at slip x belt speed everywhere upstream of the discharge: a
+    # slower pulley alone would not slow a stream that leaves at the tangent point
+    data = {**paper_case_dict, "dem": {"belt_slip_factor": 0.9}}
+    ctx = deck_context(case_from_mapping(data, "x.yaml"), transfer_meshes(case_from_mapping(data, "x.yaml")))
+    beta = math.radians(paper_case_dict["feed_conveyor"]["inclination_deg"])
+    vb = 0.9 * paper_case_dict["feed_conveyor"]["belt_speed_mps"]
+    assert ctx["insert_velocity"][0] == pytest.approx(vb * math.cos(beta))
+    text = render_deck(case_from_mapping(data, "x.yaml"))[0]
+    assert f"surface_vel {fmt(vb * math.cos(beta))} 0.0 {fmt(vb * math.sin(beta))}" in text
+    r_b = paper_case_dict["feed_conveyor"]["pulley_diameter_m"] / 2 + paper_case_dict["feed_conveyor"]["belt_thickness_m"]
+    assert f"omega {fmt(vb / r_b)}" in text
