@@ -101,9 +101,6 @@ class Job:
     dem_wall_s: Optional[float] = None
     diagnose_wall_s: Optional[float] = None
     error: Optional[str] = None
-    #: how much the concealed effect changed the DEM's own tables against the baseline run,
-    #: RMS over the bins in units of the diagnosis' error floor (what there was to find)
-    signal_floors: Optional[float] = None
 
 
 @dataclass
@@ -124,6 +121,9 @@ class Record:
     dem_wall_s: Optional[float] = None
     diagnose_wall_s: Optional[float] = None
     error: Optional[str] = None
+    #: how much the concealed effect changed the DEM's own tables against the baseline run,
+    #: RMS over the bins in units of the diagnosis' error floor (what there was to find)
+    signal_floors: Optional[float] = None
 
     @property
     def truth_in_group(self) -> bool:
@@ -379,6 +379,36 @@ def diagnose(job: Job, base: Path, timeout_s: float) -> tuple[Job, Optional[dict
     return job, json.loads((out / "diagnosis.json").read_text())
 
 
+def diagnose_joint(jobs: Sequence[Job], bases: Sequence[Path], out: Path, timeout_s: float) -> tuple[Job, Optional[dict]]:
+    """One diagnosis over the same concealed effect and seed at every operating point at once."""
+    first = jobs[0]
+    joint = Job("joint", first.truth, first.value, first.seed, out)
+    failed = [j for j in jobs if j.error]
+    if failed:
+        joint.error = failed[0].error
+        return joint, None
+    shutil.rmtree(out, ignore_errors=True)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    cmd = CHUTE + ["diagnose", *[str(j.out / "case.yaml") for j in jobs]]
+    for b in bases:
+        cmd += ["--dem", str(b)]
+    cmd += ["--out", str(out)]
+    log = out.parent / f"{out.name}.diagnose.log"
+    t0 = time.monotonic()
+    try:
+        with open(log, "w") as fh:
+            code = subprocess.call(cmd, cwd=ROOT, stdout=fh, stderr=subprocess.STDOUT, timeout=timeout_s)
+    except subprocess.TimeoutExpired:
+        joint.error = f"chute diagnose ran past {timeout_s:g} s"
+        return joint, None
+    joint.diagnose_wall_s = time.monotonic() - t0
+    if code != 0 or not (out / "diagnosis.json").is_file():
+        lines = [ln for ln in log.read_text(errors="replace").splitlines() if ln.strip()]
+        joint.error = f"chute diagnose exited {code}: {lines[-1] if lines else ''}"
+        return joint, None
+    return joint, json.loads((out / "diagnosis.json").read_text())
+
+
 def plan(case_path: Path, case, out: Path, effects: Sequence[str], strengths: dict, seeds: int, nulls: int,
          null_dem_runs: Optional[int]) -> list[Job]:
     """The synthetic recordings of one case: effects x seeds, then the nulls."""
@@ -421,6 +451,9 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     ap.add_argument("--diagnose-timeout", type=float, default=3600.0, help="seconds per chute diagnose")
     ap.add_argument("--out", type=Path, default=OUT)
     ap.add_argument("--fresh", action="store_true", help="rerun DEM runs already complete in --out")
+    ap.add_argument("--joint", action="store_true",
+                    help="also diagnose every effect and seed over all --cases at once (their operating points "
+                         "together, as a rig recorded at several feed rates); scored as case 'joint'")
     args = ap.parse_args(argv)
     given = _parse_strengths(args.strength)
     unknown = set(given) - set(EFFECTS)
@@ -431,6 +464,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     t_start = time.monotonic()
     records: list[Record] = []
     bases = {}
+    all_jobs: dict[str, list[Job]] = {}
     for case_text in args.cases:
         case_path = Path(case_text)
         case = load_case(ROOT / case_path if not case_path.is_absolute() else case_path)
@@ -441,6 +475,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         base["strengths"] = {name: float(strengths[name](case)) for name in args.effects}
         print(f"[{case_path.stem}] baseline: {base['wall_time_s']:.1f} s, zones {', '.join(base['zones'])}", flush=True)
         jobs = plan(case_path, case, out, args.effects, strengths, args.seeds, args.nulls, args.null_dem_runs)
+        all_jobs[case_path.stem] = jobs
         running = [j for j in jobs if j.dem_from is None]
         resampled = [j for j in jobs if j.dem_from is not None]
         with ThreadPoolExecutor(max(1, args.jobs)) as pool:
@@ -455,6 +490,22 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
                 records.append(r)
                 print(f"[{case_path.stem}] {j.out.name}: verdict {r.verdict}"
                       + (f" ({r.error})" if r.error else ""), flush=True)
+
+    if args.joint and len(all_jobs) > 1:
+        names = list(all_jobs)
+        by_key = [{(j.truth, j.seed): j for j in all_jobs[n]} for n in names]
+        keys = [k for k in by_key[0] if all(k in b for b in by_key[1:])]
+        base_dirs = [Path(bases[n]["directory"]) for n in names]
+
+        def one(key):
+            jobs = [b[key] for b in by_key]
+            return diagnose_joint(jobs, base_dirs, args.out / "joint" / f"{key[0]}_s{key[1]}", args.diagnose_timeout)
+
+        with ThreadPoolExecutor(max(1, args.jobs)) as pool:
+            for j, diagnosis in pool.map(one, keys):
+                r = record_from_diagnosis(j, diagnosis)
+                records.append(r)
+                print(f"[joint] {j.out.name}: verdict {r.verdict}" + (f" ({r.error})" if r.error else ""), flush=True)
 
     args.out.mkdir(parents=True, exist_ok=True)
     _write_csv(args.out / "runs.csv", [_run_row(r) for r in records])
@@ -471,7 +522,15 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
                "false_alarms": false_alarms(records), "scores": scores(records), "timing_s": timing,
                "command": " ".join(["python", "benchmarks/diagnose_proof.py", *(argv if argv is not None else sys.argv[1:])])}
     (args.out / "summary.json").write_text(json.dumps(summary, indent=2, default=str) + "\n")
-    text = markdown(records, args.effects, timing)
+    groups: dict[str, list[Record]] = {}
+    for r in records:
+        groups.setdefault(Path(r.case).stem if r.case != "joint" else "joint (all cases diagnosed together)", []).append(r)
+    if len(groups) == 1:
+        text = markdown(records, args.effects, timing)
+    else:
+        text = "\n".join(f"#### {name}\n\n" + markdown(recs, args.effects, timing) for name, recs in groups.items())
+    summary["by_case"] = {name: {"false_alarms": false_alarms(recs), "scores": scores(recs)} for name, recs in groups.items()}
+    (args.out / "summary.json").write_text(json.dumps(summary, indent=2, default=str) + "\n")
     (args.out / "proof.md").write_text(text)
     print(text)
     return 0

@@ -263,8 +263,9 @@ class DEM(_Section):
     cohesion_energy_density_jm3: NonNegative = 0.0
     #: Speed of the stream leaving the pulley as a share of belt speed (belt slip), 0..1.
     belt_slip_factor: Annotated[float, Field(gt=0, le=1)] = 1.0
-    #: Seed of the particle insertion.
-    seed: Annotated[int, Field(gt=0)] = 32452843
+    #: Seed of the particle insertion (LIGGGHTS takes seeds above 10000; the deck uses the
+    #: next primes after it, so smaller seeds would all give the same stream).
+    seed: Annotated[int, Field(gt=10000)] = 32452843
     #: Particle diameter used in the simulation instead of the material's (a coarse-grained smoke run).
     particle_diameter_m: Optional[Positive] = None
 

@@ -125,8 +125,8 @@ def test_dem_from_a_synth_run_takes_its_effect_from_the_marker(recorded, tmp_pat
 
 
 def test_seeds_give_distinct_dem_insertions():
-    """The deck turns any seed below 10007 into the same primes (seeds 1 and 2 taken
-    literally give one insertion); --seed spaces them apart so that each gives its own."""
+    """The deck would turn any seed below 10007 into the same primes, so the case model
+    refuses them (naming dem.seed); --seed spaces them apart so that each gives its own."""
     from chutecli.dem.deck import render_deck
     from chutecli.spec.overrides import with_overrides
 
@@ -137,7 +137,10 @@ def test_seeds_give_distinct_dem_insertions():
         found = re.findall(r"particletemplate/sphere (\d+)|particledistribution/discrete (\d+)|insert/stream seed (\d+)", text)
         return tuple(int("".join(m)) for m in found)
 
-    assert seeds(1) == seeds(2)
+    from chutecli.errors import CaseError
+
+    with pytest.raises(CaseError, match=r"dem\.seed"):
+        with_overrides(case, {"dem.seed": 1})
     chosen = [seeds(dem_seed(k)) for k in (1, 2, 3)]
     assert all(len(c) == 4 for c in chosen)
     assert len(set().union(*map(set, chosen))) == 12  # no prime shared between two seeds
