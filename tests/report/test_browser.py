@@ -55,3 +55,18 @@ def test_screenshot_of_the_default_report_is_not_blank(report, tmp_path):
         assert png.read_bytes()[:8] == PNG_MAGIC
     # a page of tables and plots compresses far worse than a white page
     assert shot.stat().st_size > 10 * blank.stat().st_size
+
+
+def test_diagnosis_report_shows_its_section_and_every_plot(tmp_path):
+    # chute diagnose's report is the comparison report plus the diagnosis section
+    out = tmp_path / "diag"
+    res = CliRunner().invoke(cli, ["diagnose", str(HOOD_5TPH), "--out", str(out), "--effect", "air_drag",
+                                   "--effect", "wall_friction"], catch_exceptions=False)
+    assert res.exit_code == 0, res.output
+    page = chromium(tmp_path, (out / "report.html").as_uri(), "--dump-dom")
+    assert page.returncode == 0, page.stderr[-2000:]
+    assert [line for line in page.stderr.splitlines() if "CONSOLE" in line] == []
+    body = re.search(r"<body[^>]*>", page.stdout)
+    assert body and 'data-plots="ok"' in body.group(0)
+    assert 'id="diagnosis"' in page.stdout and "Diagnosis: verdict air_drag" in page.stdout
+    assert page.stdout.count("<img ") == len(list(out.glob("*.png")))
