@@ -14,7 +14,7 @@ from typing import Callable, Optional
 
 import numpy as np
 
-from chutecli.analysis.diagnosis import Diagnosis, _dem_values
+from chutecli.analysis.diagnosis import Diagnosis, dem_values
 from chutecli.analysis.dem_tables import read_dem_results
 from chutecli.analysis.effects import EFFECTS
 from chutecli.spec.overrides import with_overrides
@@ -26,7 +26,7 @@ def _dem_prediction(d: Diagnosis, op: int, dem) -> np.ndarray:
     pred = np.full(len(d.obs), np.nan)
     sel = d.obs.op == op
     for (zone, quantity), g in d.obs[sel].groupby(["zone", "quantity"], sort=False):
-        values, _ = _dem_values(dem, zone, quantity, g.position.to_numpy(float))
+        values, _ = dem_values(dem, zone, quantity, g.position.to_numpy(float))
         pred[g.index.to_numpy()] = values
     return pred
 

@@ -156,7 +156,8 @@ def _envelope_rows(op: OperatingPointData, env: Envelope) -> list[pd.DataFrame]:
     return rows
 
 
-def _dem_values(dem: DemTables, zone: str, quantity: str, pos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def dem_values(dem: DemTables, zone: str, quantity: str, pos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """A DEM result's values at the recordings' positions and their standard errors (NaN outside)."""
     if zone in ("hood", "spoon"):
         t = dem.tables.get(zone)
         if t is None:
@@ -199,7 +200,7 @@ def build_observations(ops: list[OperatingPointData]) -> tuple[pd.DataFrame, lis
             base = {}
             se_sim = {}
             for key, pos in requests.items():
-                base[key], se_sim[key] = _dem_values(op.dem, *key, pos)
+                base[key], se_sim[key] = dem_values(op.dem, *key, pos)
         else:
             base = analytic_values(op.case, requests)
             se_sim = {key: np.zeros(np.shape(pos)) for key, pos in requests.items()}

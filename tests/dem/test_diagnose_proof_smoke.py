@@ -35,15 +35,15 @@ def runs(tmp_path_factory):
     return base, drag, null
 
 
-def _diagnose(case_dir, base, out):
-    res = CliRunner().invoke(cli, ["diagnose", str(case_dir / "case.yaml"), "--dem", str(base), "--out", str(out)])
+def _diagnose(case_dir, base, out, *extra):
+    res = CliRunner().invoke(cli, ["diagnose", str(case_dir / "case.yaml"), "--dem", str(base), "--out", str(out), *extra])
     assert res.exit_code == 0, res.output
     return json.loads((out / "diagnosis.json").read_text())
 
 
 def test_concealed_drag_is_named_and_recovered(runs, tmp_path):
     base, drag, _ = runs
-    d = _diagnose(drag, base, tmp_path / "d")
+    d = _diagnose(drag, base, tmp_path / "d", "--confirm-dem")
     assert d["verdict"] == "air_drag" or any("air_drag" in g for g in d["indistinguishable"])
     fit = {c["effect"]: c for c in d["candidates"]}["air_drag"]
     # strength 2 (terminal velocity 4.7 m/s) concealed; the DEM's drag and the surrogate's
@@ -52,6 +52,14 @@ def test_concealed_drag_is_named_and_recovered(runs, tmp_path):
     lo, hi = fit["interval"]
     assert lo <= 2.0 <= hi or 2.0 / 1.5 <= fit["value"] <= 2.0 * 1.5
     assert fit["heldout_rmse_after"] < fit["heldout_rmse_before"]
+    # DEM re-run with the fitted drag in the deck: closer to the recordings than without
+    # (only a single named effect is confirmed; an ambiguous verdict leaves nothing to run)
+    c = d["confirmation"]
+    if d["verdict"] == "air_drag":
+        assert c["effect"] == "air_drag" and c["improved"] is True
+        assert "fix drag all addforce" in (tmp_path / "d" / "dem_air_drag_op0" / "in.transfer").read_text()
+    else:
+        assert c is None
 
 
 def test_null_recording_gives_none(runs, tmp_path):
