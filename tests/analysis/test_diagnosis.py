@@ -91,7 +91,7 @@ def test_blind_to_everything_but_case_and_recordings(tmp_path, hood_case):
     # the same case and recordings, whatever else differs (a DEM seed, a description):
     # the same verdict and the same numbers
     a = _recorded_case(tmp_path, hood_case, "air_drag", 2.5, seed=5, name="a")
-    b = with_overrides(a, {"dem.seed": 99, "description": "made with air_drag=4 (must not matter)"})
+    b = with_overrides(a, {"dem.seed": 99991, "description": "made with air_drag=4 (must not matter)"})
     da, db = _diagnose(a, ["air_drag"]), _diagnose(b, ["air_drag"])
     assert da.as_dict()["candidates"] == db.as_dict()["candidates"]
     assert da.verdict == db.verdict

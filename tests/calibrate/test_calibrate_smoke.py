@@ -99,10 +99,17 @@ def test_ctrl_c_stops_every_parallel_run(tmp_path):
     import sys
     import time
 
+    from chutecli.spec.overrides import with_overrides, write_case
+
     measured = tmp_path / "m.csv"
     measured.write_text(MEASURED)
     out = tmp_path / "out"
-    proc = subprocess.Popen([sys.executable, "-m", "chutecli", "calibrate", "slump", str(SMOKE), "--measured", str(measured),
+    # a run twenty times longer than the smoke test's, so that on a free machine both are
+    # still running when the signal comes (the smoke runs themselves take about a second)
+    smoke = load_case(SMOKE)
+    long_case = write_case(with_overrides(smoke, {"calibration.slump.duration_s": 20 * smoke.calibration.slump.duration_s}),
+                           tmp_path / "long_slump.yaml", recordings_from=SMOKE.parent)
+    proc = subprocess.Popen([sys.executable, "-m", "chutecli", "calibrate", "slump", str(long_case), "--measured", str(measured),
                              "--out", str(out), "--values", "0.5,1", "--jobs", "2"],
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     logs = [out / "runs" / r / "screen.log" for r in ("restraint_0.5", "restraint_1")]
