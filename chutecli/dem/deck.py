@@ -161,53 +161,8 @@ def deck_context(case: Case, meshes: dict[str, TriMesh], *, n_procs: int = 1) ->
         obj = getattr(case, section)
         if obj is not None and obj.liner not in liners_used:
             liners_used.append(obj.liner)
-    liner_type = {name: 3 + i for i, name in enumerate(liners_used)}
-    n_types = 2 + len(liners_used)
-
-    # LIGGGHTS wants atom type 1 among the inserted particles: a population that is
-    # absent (restraint 0 or 1) takes type 2.
-    shares = {"free": 1 - m.restraint, "restrained": m.restraint}
-    order = sorted(shares, key=lambda name: (shares[name] <= 0, name != "free"))
-    ptype = {name: i + 1 for i, name in enumerate(order)}
-    free_type, restrained_type = ptype["free"], ptype["restrained"]
-    types = [
-        {"id": ptype[name], "name": f"{name}{'-rolling' if name == 'free' else ''} particles", "youngs_modulus_pa": m.youngs_modulus_pa,
-         "poisson_ratio": m.poisson_ratio}
-        for name in order
-    ] + [
-        {"id": liner_type[n], "name": f"liner {n}", "youngs_modulus_pa": m.youngs_modulus_pa, "poisson_ratio": m.poisson_ratio}
-        for n in liners_used
-    ]
-    friction = np.zeros((n_types, n_types))
-    restitution = np.full((n_types, n_types), m.restitution)
-    friction[:2, :2] = m.particle_friction
-    for name, t in liner_type.items():
-        liner = case.liner(name)
-        friction[:2, t - 1] = friction[t - 1, :2] = liner.wall_friction
-        if liner.restitution is not None:
-            restitution[:2, t - 1] = restitution[t - 1, :2] = liner.restitution
-    rolling = np.zeros((n_types, n_types))
-    rolling[restrained_type - 1, :] = friction[restrained_type - 1, :]
-    rolling[:, restrained_type - 1] = friction[:, restrained_type - 1]
-    cohesion = np.zeros((n_types, n_types))
-    cohesion[:2, :] = cohesion[:, :2] = dem.cohesion_energy_density_jm3
-
-    diameters = _diameters(case)
-    fractions = _size_fractions(case)
-    templates = []
-    seed = dem.seed
-    for name in order:
-        share = shares[name]
-        if share <= 0:
-            continue
-        for d, f in zip(diameters, fractions):
-            seed = _next_prime_seed(seed)
-            templates.append({
-                "seed": seed, "type": ptype[name], "density_kgm3": m.particle_density_kgm3, "radius_m": d / 2,
-                "fraction": share * f,
-                "comment": f"{name}, d = {1000 * d:g} mm "
-                           f"(material.restraint, {'dem.particle_diameter_m' if dem.particle_diameter_m else 'material'})",
-            })
+    mat = material_context(case, liners_used)
+    liner_type, diameters = mat["liner_type"], mat["diameters_m"]
 
     aux = auxiliary_meshes(case, meshes)
     lo, hi = domain_bounds({**meshes, **aux}, BOX_MARGIN_M)
@@ -264,19 +219,11 @@ def deck_context(case: Case, meshes: dict[str, TriMesh], *, n_procs: int = 1) ->
         "processors": _processors(n_procs, lo, hi, 2 * r_max),
         "box_lo": lo,
         "box_hi": hi,
-        "n_types": n_types,
-        "types": types,
+        **{k: mat[k] for k in ("n_types", "types", "friction", "restitution", "rolling_model", "rolling_friction",
+                               "restraint", "free_type", "restrained_type", "cohesion", "cohesion_matrix",
+                               "templates", "distribution_seed")},
         "skin_m": skin,
         "bin_size_m": BIN_DIAMETERS * 2 * r_max,
-        "friction": friction,
-        "restitution": restitution,
-        "rolling_model": dem.rolling_model,
-        "rolling_friction": rolling,
-        "restraint": m.restraint,
-        "free_type": free_type,
-        "restrained_type": restrained_type,
-        "cohesion": dem.cohesion_energy_density_jm3 > 0,
-        "cohesion_matrix": cohesion,
         "timestep_s": dt,
         "timestep_fraction": dem.timestep_fraction,
         "rayleigh_time_s": plan.rayleigh_time_s,
@@ -286,9 +233,7 @@ def deck_context(case: Case, meshes: dict[str, TriMesh], *, n_procs: int = 1) ->
         "wall_type_any": liner_type[fc.liner],
         "sink_file": "meshes/sink.stl",
         "insert_file": "meshes/insert_face.stl",
-        "templates": templates,
-        "distribution_seed": _next_prime_seed(seed),
-        "insert_seed": _next_prime_seed(_next_prime_seed(seed)),
+        "insert_seed": _next_prime_seed(mat["distribution_seed"]),
         "feed_rate_tph": fc.feed_rate_tph,
         "mass_flow_kgs": mass_flow,
         "insert_velocity": (vb * math.cos(beta), 0.0, vb * math.sin(beta)),
@@ -325,8 +270,7 @@ def render_deck(case: Case, *, n_procs: int = 1) -> tuple[str, dict[str, TriMesh
 def material_context(case: Case, liners: list[str]) -> dict[str, Any]:
     """The material part of a deck for any geometry: atom types, contact tables, particles.
 
-    The same rules as :func:`deck_context` (which keeps its own copy, so the transfer
-    deck is untouched): two particle populations from ``material.restraint`` (the
+    The rules :func:`deck_context` uses for the transfer deck too: two particle populations from ``material.restraint`` (the
     free one, or a lone one, is atom type 1), then one atom type per liner in
     ``liners`` in that order; friction, restitution, rolling friction and cohesion per
     type pair; one particle template per population and size.  Used by the bench
