@@ -7,7 +7,7 @@ from pathlib import Path
 
 import click
 
-from chutecli.cli.main import case_argument, cases_argument, cli, domain_errors, out_option
+from chutecli.cli.main import case_argument, cases_argument, cli, domain_errors, out_option, progress_printer
 
 log = logging.getLogger("chutecli")
 
@@ -153,20 +153,10 @@ def dem_run(case: Path, out: Path, n_procs: int, hostfile: Path | None, engine: 
 
     loaded = load_case(case)
     profile = EngineProfile.find(engine, n_procs=n_procs, hostfile=hostfile, timeout_s=timeout_s)
-    tty = sys.stderr.isatty()
-    shown = {"tenth": -1}
-
-    def show(progress) -> None:
-        if tty:
-            click.echo("\r" + progress.line(), nl=False, err=True)
-        elif int(10 * progress.fraction) > shown["tenth"]:
-            shown["tenth"] = int(10 * progress.fraction)
-            click.echo(progress.line(), err=True)
-
     try:
-        manifest = run_dem(loaded, out, profile, overwrite=overwrite, on_progress=show)
+        manifest = run_dem(loaded, out, profile, overwrite=overwrite, on_progress=progress_printer())
     finally:
-        if tty:
+        if sys.stderr.isatty():
             click.echo("", err=True)
     click.echo(f"run finished in {manifest['wall_time_s']:.1f} s wall time ({manifest['final_atoms']} particles in the domain)")
     if analyse:

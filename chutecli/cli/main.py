@@ -53,6 +53,24 @@ out_option = click.option(
 )
 
 
+def progress_printer():
+    """An ``on_progress`` callback for engine runs: one updating line on a terminal,
+    a line per tenth of the run otherwise (logs stay readable)."""
+    import sys
+
+    tty = sys.stderr.isatty()
+    shown = {"tenth": -1}
+
+    def show(progress) -> None:
+        if tty:
+            click.echo("\r" + progress.line(), nl=False, err=True)
+        elif int(10 * progress.fraction) > shown["tenth"]:
+            shown["tenth"] = int(10 * progress.fraction)
+            click.echo(progress.line(), err=True)
+
+    return show
+
+
 def _configure_logging(verbose: int, quiet: int) -> None:
     level = logging.WARNING - 10 * verbose + 10 * quiet
     logging.basicConfig(level=max(level, logging.DEBUG), format="%(levelname)s: %(message)s")

@@ -27,7 +27,7 @@ from typing import Any, Optional
 
 import click
 
-from chutecli.cli.main import case_argument, cli, domain_errors, out_option
+from chutecli.cli.main import case_argument, cli, domain_errors, out_option, progress_printer
 from chutecli.errors import OptionError, OutputExistsError
 
 #: ``--seed N`` becomes the DEM insertion seed DEM_SEED_BASE + DEM_SEED_STRIDE * N.  The deck
@@ -225,7 +225,7 @@ def synth(case: Path, out: Path, effect: Optional[str], seed: int, n_procs: int,
 
         dem_dir = out / "dem"
         click.echo(f"running DEM in {dem_dir} ...", err=True)
-        manifest = run_dem(run_case, dem_dir, profile, on_progress=_progress_printer())
+        manifest = run_dem(run_case, dem_dir, profile, on_progress=progress_printer())
         if sys.stderr.isatty():
             click.echo("", err=True)
         wall = manifest["wall_time_s"]
@@ -298,17 +298,3 @@ def synth(case: Path, out: Path, effect: Optional[str], seed: int, n_procs: int,
     for zone in rec.zones:
         click.echo(f"  {zone}: {truth['recordings'][zone]['rows']} rows -> {files[zone]}")
     click.echo(f"synthetic case {out / 'case.yaml'} (sealed: {out / 'truth.json'}, {dem_dir})")
-
-
-def _progress_printer():
-    tty = sys.stderr.isatty()
-    shown = {"tenth": -1}
-
-    def show(progress) -> None:
-        if tty:
-            click.echo("\r" + progress.line(), nl=False, err=True)
-        elif int(10 * progress.fraction) > shown["tenth"]:
-            shown["tenth"] = int(10 * progress.fraction)
-            click.echo(progress.line(), err=True)
-
-    return show
