@@ -28,7 +28,6 @@ from __future__ import annotations
 
 import math
 import shutil
-import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Literal, Optional
@@ -47,16 +46,14 @@ from chutecli.dem.deck import (
     material_context,
 )
 from chutecli.dem.engine import (
-    ENGINE_LOG,
-    SCREEN_LOG,
     EngineProfile,
     Progress,
-    describe_failure,
     prepare_directory,
+    run_and_record,
     write_manifest,
 )
 from chutecli.dem.timestep import MAX_RAYLEIGH_FRACTION, plan_timestep
-from chutecli.errors import CaseError, EngineError
+from chutecli.errors import CaseError
 from chutecli.geometry.mesh import TriMesh, facets_for_arc, orient_facets, ruled_strip, write_stl_ascii, write_vtk
 from chutecli.spec.model import Case
 
@@ -468,26 +465,4 @@ def run_bench(case: Case, test: str, out: Path, profile: EngineProfile, *, overw
     prepare_directory(out, overwrite=overwrite)
     (out / BENCH_DECK).unlink(missing_ok=True)
     manifest = BenchTemplate(case, test, profile.n_procs).write_inputs(out)
-    progress = Progress(duration_s=manifest["duration_s"])
-    t0 = time.monotonic()
-    code = profile.run(out, BENCH_DECK, progress, on_progress)
-    wall = time.monotonic() - t0
-    manifest.update({
-        "argv": profile.argv(BENCH_DECK),
-        "engine": str(profile.executable),
-        "exit_code": code,
-        "wall_time_s": wall,
-        "inserted_count": progress.inserted_count,
-        "inserted_kg": progress.inserted_kg,
-        "final_atoms": progress.atoms,
-        "sim_time_s": progress.sim_time_s,
-        "engine_warnings": progress.warnings[:20],
-    })
-    write_manifest(out, manifest)
-    why = describe_failure(out, progress, code)
-    if why is not None:
-        raise EngineError(f"bench run failed: {why} (logs in {out / SCREEN_LOG}, {out / ENGINE_LOG})")
-    if progress.sim_time_s < 0.999 * manifest["duration_s"] - 1e-9:
-        raise EngineError(f"bench run stopped at t = {progress.sim_time_s:g} s of {manifest['duration_s']:g} s "
-                          f"(logs in {out / SCREEN_LOG})")
-    return manifest
+    return run_and_record(profile, out, BENCH_DECK, manifest, manifest["duration_s"], "bench run", on_progress)

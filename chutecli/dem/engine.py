@@ -218,6 +218,43 @@ def describe_failure(directory: Path, progress: Progress, returncode: int) -> Op
     return None
 
 
+def run_and_record(profile: "EngineProfile", directory: Path, deck: str, manifest: dict, duration_s: float,
+                   what: str, on_progress=None, extra: tuple[str, ...] = ()) -> dict:
+    """Run ``deck`` in ``directory``, add the outcome to its manifest, fail in one line.
+
+    The manifest gains the argument list, engine, exit code, wall time, insertion counts,
+    final particle count, simulated time and the engine's first warnings (plus
+    the ``extra`` attributes of the progress); a failed or short run raises :class:`EngineError` naming
+    ``what`` and keeping the logs.
+    """
+    import time
+
+    progress = Progress(duration_s=duration_s)
+    t0 = time.monotonic()
+    code = profile.run(directory, deck, progress, on_progress)
+    wall = time.monotonic() - t0
+    manifest.update({
+        "argv": profile.argv(deck),
+        "engine": str(profile.executable),
+        "exit_code": code,
+        "wall_time_s": wall,
+        "inserted_count": progress.inserted_count,
+        "inserted_kg": progress.inserted_kg,
+        **{k: getattr(progress, k) for k in extra},
+        "final_atoms": progress.atoms,
+        "sim_time_s": progress.sim_time_s,
+        "engine_warnings": progress.warnings[:20],
+    })
+    write_manifest(directory, manifest)
+    why = describe_failure(directory, progress, code)
+    if why is not None:
+        raise EngineError(f"{what} failed: {why} (logs in {directory / SCREEN_LOG}, {directory / ENGINE_LOG})")
+    if progress.sim_time_s < 0.999 * duration_s - 1e-9:
+        raise EngineError(f"{what} stopped at t = {progress.sim_time_s:g} s of {duration_s:g} s "
+                          f"(logs in {directory / SCREEN_LOG})")
+    return manifest
+
+
 def write_manifest(directory: Path, data: dict) -> Path:
     path = directory / MANIFEST
     path.write_text(json.dumps({"chute_version": __version__, "python": sys.version.split()[0], **data}, indent=2) + "\n")

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import logging
 import shutil
-import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable, Optional
@@ -12,13 +11,10 @@ from typing import Callable, Optional
 from chutecli.dem.deck import render_deck
 from chutecli.dem.engine import (
     DECK_NAME,
-    ENGINE_LOG,
-    SCREEN_LOG,
-    EngineError,
     EngineProfile,
     Progress,
-    describe_failure,
     prepare_directory,
+    run_and_record,
     write_manifest,
 )
 from chutecli.geometry.mesh import write_stl_ascii, write_vtk
@@ -89,27 +85,5 @@ def run_dem(case: Case, out: Path, profile: EngineProfile, *, overwrite: bool = 
     render_deck(case, n_procs=profile.n_procs)  # a bad case fails before the folder is touched
     prepare_directory(out, overwrite=overwrite)
     manifest = TransferTemplate(case, profile.n_procs).write_inputs(out)
-    progress = Progress(duration_s=case.dem.duration_s)
-    t0 = time.monotonic()
-    code = profile.run(out, DECK_NAME, progress, on_progress)
-    wall = time.monotonic() - t0
-    manifest.update({
-        "argv": profile.argv(DECK_NAME),
-        "engine": str(profile.executable),
-        "exit_code": code,
-        "wall_time_s": wall,
-        "inserted_count": progress.inserted_count,
-        "inserted_kg": progress.inserted_kg,
-        "delivered_kg": progress.delivered_kg,
-        "final_atoms": progress.atoms,
-        "sim_time_s": progress.sim_time_s,
-        "engine_warnings": progress.warnings[:20],
-    })
-    write_manifest(out, manifest)
-    why = describe_failure(out, progress, code)
-    if why is not None:
-        raise EngineError(f"DEM run failed: {why} (logs in {out / SCREEN_LOG}, {out / ENGINE_LOG})")
-    if progress.sim_time_s < 0.999 * case.dem.duration_s - 1e-9:
-        raise EngineError(f"DEM run stopped at t = {progress.sim_time_s:g} s of {case.dem.duration_s:g} s "
-                          f"(logs in {out / SCREEN_LOG})")
-    return manifest
+    return run_and_record(profile, out, DECK_NAME, manifest, case.dem.duration_s, "DEM run", on_progress,
+                          extra=("delivered_kg",))
