@@ -25,7 +25,7 @@ from typing import Any
 
 from chutecli.calibrate.measure import QUANTITIES
 from chutecli.errors import CaseError
-from chutecli.spec.loader import read_yaml
+from chutecli.spec.loader import data_lines, read_text, read_yaml
 
 COLUMNS = ("quantity", "value", "uncertainty")
 
@@ -85,13 +85,7 @@ def _add(items: dict[str, Measured], source: str, where: str, test: str, quantit
 
 def _read_csv(path: Path, test: str) -> MeasuredSet:
     source = str(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise CaseError(source, "", "file not found") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise CaseError(source, "", f"cannot be read ({exc.__class__.__name__})") from None
-    lines = [(i, line) for i, line in enumerate(text.splitlines(), start=1) if line.strip() and not line.lstrip().startswith("#")]
+    lines = data_lines(read_text(path))
     if not lines:
         raise CaseError(source, "", "no header line (expected quantity,value,uncertainty)")
     header_no, header = lines[0]

@@ -41,7 +41,7 @@ import pandas as pd
 
 from chutecli import __version__
 from chutecli.errors import CaseError, ChuteError, OutputExistsError
-from chutecli.spec.loader import read_yaml
+from chutecli.spec.loader import data_lines, read_text, read_yaml
 from chutecli.spec.model import Case
 from chutecli.spec.overrides import parse_value, with_overrides, write_case
 
@@ -66,13 +66,7 @@ def cartesian(assignments: dict[str, list]) -> list[dict[str, Any]]:
 
 def _csv_design(path: Path) -> list[dict[str, Any]]:
     source = str(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise CaseError(source, "", "file not found") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise CaseError(source, "", f"cannot be read ({exc.__class__.__name__})") from None
-    lines = [(i, line) for i, line in enumerate(text.splitlines(), start=1) if line.strip() and not line.lstrip().startswith("#")]
+    lines = data_lines(read_text(path))
     if len(lines) < 2:
         raise CaseError(source, "", "expected a header of key paths and at least one run")
     header = [c.strip() for c in next(csv.reader(io.StringIO(lines[0][1])))]

@@ -37,15 +37,26 @@ def _construct_mapping(loader: yaml.SafeLoader, node: yaml.MappingNode, deep: bo
 _StrictSafeLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_mapping)
 
 
-def read_yaml(path: str | Path) -> Any:
-    """Parse a YAML file safely; syntax problems become a one-line :class:`CaseError`."""
+def read_text(path: str | Path) -> str:
+    """A user's input file as text; a missing or unreadable file is a one-line :class:`CaseError`."""
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8")
+        return path.read_text(encoding="utf-8")
     except FileNotFoundError:
         raise CaseError(path, "", "file not found") from None
     except (OSError, UnicodeDecodeError) as exc:
         raise CaseError(path, "", f"cannot be read ({exc.__class__.__name__}: {exc})") from None
+
+
+def data_lines(text: str) -> list[tuple[int, str]]:
+    """The (1-based line number, line) pairs of a CSV text that are neither blank nor ``#`` comments."""
+    return [(i, line) for i, line in enumerate(text.splitlines(), start=1) if line.strip() and not line.lstrip().startswith("#")]
+
+
+def read_yaml(path: str | Path) -> Any:
+    """Parse a YAML file safely; syntax problems become a one-line :class:`CaseError`."""
+    path = Path(path)
+    text = read_text(path)
     try:
         return yaml.load(text, Loader=_StrictSafeLoader)  # noqa: S506 - a SafeLoader subclass
     except yaml.YAMLError as exc:

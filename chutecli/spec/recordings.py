@@ -23,6 +23,7 @@ from typing import Union
 import numpy as np
 
 from chutecli.errors import CaseError
+from chutecli.spec.loader import data_lines
 from chutecli.spec.model import Case, Recording
 from chutecli.tables import Envelope, Tracks, VelocityTable
 
@@ -72,7 +73,7 @@ def read_recording_csv(path: str | Path, zone: str) -> RecordingData:
         raise CaseError(path, "", "recordings file not found") from None
     except (OSError, UnicodeDecodeError) as exc:
         raise CaseError(path, "", f"recordings file cannot be read ({exc})") from None
-    numbered = [(i + 1, line) for i, line in enumerate(lines) if line.strip() and not line.lstrip().startswith("#")]
+    numbered = data_lines("\n".join(lines))
     if not numbered:
         raise CaseError(path, "header", "empty file: expected a CSV header")
     header_line, header_text = numbered[0]
