@@ -373,7 +373,7 @@ def fit_effect(effect: Effect, predictor: Predictor, obs: pd.DataFrame, chi2_bas
     def chi2_at(x: float, mask=None) -> float:
         return chi_square(obs, predict(x), mask)
 
-    evaluated[float(x0)] = base_pred if predictor.ops[0].dem is None else predict(x0)
+    evaluated[float(x0)] = base_pred  # the null is the baseline itself (every effect is neutral there)
     grid = np.unique(np.r_[np.linspace(lo, hi, GRID_POINTS), x0])
     values = np.array([chi2_at(x) for x in grid])
     if np.ptp(values) < 1e-9:

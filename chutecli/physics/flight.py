@@ -29,8 +29,6 @@ References
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from numpy.typing import ArrayLike
 
@@ -133,28 +131,11 @@ def _rk4(x, z, vx, vz, h, k, g):
 
 
 def _rk4_path_scalar(x: float, z: float, vx: float, vz: float, h: float, k: float, g: float, m: int) -> np.ndarray:
-    """The same RK4 as :func:`_rk4` for one launch, on floats; states at the m + 1 steps."""
+    """:func:`_rk4` stepped m times for one launch on scalars (no one-element arrays); states at the m + 1 steps."""
     out = np.empty((m + 1, 4))
-    out[0] = (x, z, vx, vz)
-
-    def acc(ux: float, uz: float) -> tuple[float, float]:
-        ks = k * math.sqrt(ux * ux + uz * uz)
-        return -ks * ux, -g - ks * uz
-
+    state = out[0] = (x, z, vx, vz)
     for i in range(1, m + 1):
-        ax1, az1 = acc(vx, vz)
-        vx2, vz2 = vx + 0.5 * h * ax1, vz + 0.5 * h * az1
-        ax2, az2 = acc(vx2, vz2)
-        vx3, vz3 = vx + 0.5 * h * ax2, vz + 0.5 * h * az2
-        ax3, az3 = acc(vx3, vz3)
-        vx4, vz4 = vx + h * ax3, vz + h * az3
-        ax4, az4 = acc(vx4, vz4)
-        h6 = h / 6.0
-        x += h6 * (vx + 2.0 * (vx2 + vx3) + vx4)
-        z += h6 * (vz + 2.0 * (vz2 + vz3) + vz4)
-        vx += h6 * (ax1 + 2.0 * (ax2 + ax3) + ax4)
-        vz += h6 * (az1 + 2.0 * (az2 + az3) + az4)
-        out[i] = (x, z, vx, vz)
+        state = out[i] = _rk4(*state, h, k, g)
     return out
 
 

@@ -10,7 +10,6 @@ than dropped silently.
 from __future__ import annotations
 
 import functools
-import math
 from dataclasses import dataclass, field
 from typing import Optional
 
