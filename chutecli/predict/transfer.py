@@ -76,6 +76,11 @@ def free_flight(x0: float, z0: float, vx0: float, vz0: float, terminal_velocity_
     return Path2D(x[0], z[0], vx[0], vz[0])
 
 
+#: Angles this close [deg] to an end of the flow or of a flight count as on the surface:
+#: far below the 0.5 deg sampling, far above the integrator's rounding.
+_ANGLE_SLACK_DEG = 1e-9
+
+
 @dataclass(frozen=True)
 class ZoneFlow:
     """The stream on one surface (hood or spoon)."""
@@ -98,6 +103,37 @@ class ZoneFlow:
     straight_exit_speed_mps: float = math.nan
     #: (from, to) angles [deg] over which the stream flew clear of the surface.
     airborne_deg: tuple = ()
+
+    def on_surface(self, theta_deg: np.ndarray) -> np.ndarray:
+        """True where the stream rides the surface: between entry and exit, outside every flight."""
+        theta = np.asarray(theta_deg, dtype=float)
+        lo, hi = sorted((self.entry_theta_deg, self.exit_theta_deg))
+        riding = (theta >= lo - _ANGLE_SLACK_DEG) & (theta <= hi + _ANGLE_SLACK_DEG)
+        for start, end in self.airborne_deg:
+            a, b = sorted((start, end))
+            # the take-off and landing angles themselves are on the surface
+            riding &= ~((theta > a + _ANGLE_SLACK_DEG) & (theta < b - _ANGLE_SLACK_DEG))
+        return riding
+
+    def at(self, theta_deg: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Speed [m/s] and depth [m] at the given angles [deg]; NaN where the stream is not on the surface."""
+        theta = np.asarray(theta_deg, dtype=float)
+        order = np.argsort(self.theta_deg, kind="stable")
+        th, v, h = self.theta_deg[order], self.v_mps[order], self.depth_m[order]
+        riding = self.on_surface(theta)
+        return (np.where(riding, np.interp(theta, th, v), np.nan),
+                np.where(riding, np.interp(theta, th, h), np.nan))
+
+    def curve(self, values: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """(θ, values) in flow order with a NaN between samples a flight separates, for drawing.
+
+        ``values`` defaults to the speed; a plotted line then breaks where the stream flies.
+        """
+        values = self.v_mps if values is None else np.asarray(values, dtype=float)
+        middle = 0.5 * (self.theta_deg[1:] + self.theta_deg[:-1])
+        flight = ~self.on_surface(middle)
+        cut = np.flatnonzero(flight) + 1
+        return np.insert(self.theta_deg, cut, np.nan), np.insert(values, cut, np.nan)
 
     @property
     def max_depth_ratio(self) -> float:
@@ -157,25 +193,17 @@ class TransferFlow:
         return [z for z in (self.hood, self.spoon) if z is not None]
 
     def table(self, extra_theta_deg: dict[str, np.ndarray] | None = None) -> pd.DataFrame:
-        """Speed and depth at every whole degree and at the given extra angles, per zone."""
+        """Speed and depth per zone at every whole degree, at the ends of the flow and of each
+        flight, and at the given extra angles; NaN where the stream flies clear of the surface."""
         frames = []
         for zone in self.zones:
             lo, hi = sorted((zone.entry_theta_deg, zone.exit_theta_deg))
             grid = np.arange(math.ceil(lo), math.floor(hi) + 1, 1.0)
             extra = np.asarray((extra_theta_deg or {}).get(zone.zone, []), dtype=float)
-            thetas = np.unique(np.r_[grid, extra[(extra >= lo) & (extra <= hi)], zone.entry_theta_deg, zone.exit_theta_deg])
-            # The flow's own samples are in flow order; interpolate on increasing θ.
-            order = np.argsort(zone.theta_deg)
-            th, v, h = zone.theta_deg[order], zone.v_mps[order], zone.depth_m[order]
-            reached = (thetas >= th.min() - 1e-9) & (thetas <= th.max() + 1e-9)
-            frame = pd.DataFrame(
-                {
-                    "zone": zone.zone,
-                    "theta_deg": thetas,
-                    "v_mps": np.where(reached, np.interp(thetas, th, v), np.nan),
-                    "depth_m": np.where(reached, np.interp(thetas, th, h), np.nan),
-                }
-            )
+            ends = [zone.entry_theta_deg, zone.exit_theta_deg, *(a for flight in zone.airborne_deg for a in flight)]
+            thetas = np.unique(np.r_[grid, extra[(extra >= lo) & (extra <= hi)], ends])
+            v, depth = zone.at(thetas)
+            frame = pd.DataFrame({"zone": zone.zone, "theta_deg": thetas, "v_mps": v, "depth_m": depth})
             frames.append(frame.iloc[::-1] if zone.zone == "hood" else frame)
         if not frames:
             return pd.DataFrame(columns=["zone", "theta_deg", "v_mps", "depth_m"])
@@ -305,8 +333,8 @@ def _flow_on(case: Case, kind: str, theta0: float, v0: float, source: str, v_bef
             break
         theta_in, v_in = hit.theta_deg, float(after)
     last = pieces[-1]
-    gap = lambda a: [np.r_[p, np.nan] for p in a]  # noqa: E731  (NaN breaks the line at a flight)
-    cat = lambda name: np.concatenate(gap([getattr(p, name) for p in pieces])[:-1] + [getattr(last, name)])  # noqa: E731
+    # samples of every piece on the surface, in flow order; ZoneFlow.airborne_deg says where it flew
+    cat = lambda name: np.concatenate([getattr(p, name) for p in pieces])  # noqa: E731
     exit_theta = float(last.end_theta_deg)
     exit_speed = float(last.end_speed_mps)
     b_exit = float(width(exit_theta)) if callable(width) else float(width)

@@ -97,7 +97,7 @@ def plot_zone(op: OperatingPointComparison, zone: str) -> bytes:
     for i, (label, flow) in enumerate(op.flows.items()):
         z = next((z for z in flow.zones if z.zone == zone), None)
         if z is not None:
-            ax.plot(z.theta_deg, z.v_mps, color=cmap(i % 10), lw=2, label=label)
+            ax.plot(*z.curve(), color=cmap(i % 10), lw=2, label=label)
     if op.dem is not None and zone in op.dem.tables:
         t = op.dem.tables[zone]
         ok = t.valid & (t.n > 0)

@@ -99,7 +99,7 @@ def plot_flow(result, recordings, path: Path) -> None:
     zones = result.zones
     fig, axes = plt.subplots(1, len(zones), figsize=(6 * len(zones), 4.5), squeeze=False)
     for ax, zone in zip(axes[0], zones):
-        ax.plot(zone.theta_deg, zone.v_mps, color="tab:blue", lw=2, label="Roberts")
+        ax.plot(*zone.curve(), color="tab:blue", lw=2, label="Roberts")
         draw_recorded_speeds(ax, recordings, zone.zone)
         finish_speed_axes(ax, zone.zone, f"{zone.zone}: {zone.entry_speed_mps:.2f} → {zone.exit_speed_mps:.2f} m/s")
     fig.suptitle(result.case.name)

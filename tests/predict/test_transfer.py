@@ -119,3 +119,83 @@ def test_one_mps_case_has_no_hood_and_meets_the_spoon_from_the_trajectory():
     bad = predict_flow(load_case(CASES / "uow_spoon_3mps_B.yaml"))
     assert flow.spoon.incidence_deg < bad.spoon.incidence_deg
     assert any(c.name == "spoon_impact_angle" and c.ok for c in flow.checks)
+
+
+def test_flow_table_of_a_hood_with_a_flight_gap_follows_an_independent_integration():
+    """flow.csv's hood rows, for a stream that flies 51.6 -> 41.6 deg across its hood.
+
+    Re-derived here without chute's physics: the flight by scipy's solve_ivp of
+    projectile motion (no drag in this case) with an event where it meets the hood's
+    circle again, and the flow after it by solve_ivp of Roberts' hood equation
+    du/dθ = 2 μ_E u - 2 g R (cos θ + μ_E sin θ), u = v², μ_E = μ_w (1 + K_v Q/(ρ_b B² v))
+    (eq. 1 with H = Q/(ρ_b B v)), started from the table's own re-impact row (the
+    impact rule is tested elsewhere).
+
+    Tolerances: landing angle 1e-3 deg (chute samples the flight every 0.2 ms and
+    interpolates linearly: a position error of g dt²/8 = 5e-8 m, 1e-5 deg on a 0.66 m
+    hood); speeds h²/8 max|v''| + 1e-6 m/s, the error bound of the linear interpolation
+    between the model's 0.5 deg samples that the table makes, with v'' from the
+    independent solution (the integrators themselves agree to ~1e-9).
+    """
+    from scipy.integrate import solve_ivp
+
+    from chutecli.predict.trajectory import stream_width
+
+    case = load_case(CASES / "uow_spoon_3mps_A.yaml")
+    assert not case.chute_flow.air_drag and case.material.adhesive_stress_pa == 0.0
+    assert case.chute_flow.equivalent_friction is None
+    flow = predict_flow(case)
+    table = flow.table()
+    hood_rows = table[table.zone == "hood"]
+    (take_off, landing), = flow.hood.airborne_deg
+    assert 5.0 < take_off - landing  # a real gap, several table rows wide
+
+    # every row off the flight is filled; the rows inside it are not
+    inside = (hood_rows.theta_deg > landing) & (hood_rows.theta_deg < take_off)
+    assert inside.sum() >= 5
+    assert hood_rows.v_mps[inside].isna().all()
+    assert hood_rows.v_mps[~inside].notna().all() and hood_rows.depth_m[~inside].notna().all()
+
+    hood = case.hood
+    cx, cz = hood.centre_m
+    R = hood.radius_m
+    v_off = float(hood_rows.v_mps[np.isclose(hood_rows.theta_deg, take_off)].iloc[0])
+    t0 = math.radians(take_off)
+    # the stream leaves the hood along its flow direction (sin θ, -cos θ)
+    y0 = [cx + R * math.cos(t0), cz + R * math.sin(t0), v_off * math.sin(t0), -v_off * math.cos(t0)]
+
+    def fly(t, y):
+        return [y[2], y[3], 0.0, -G]
+
+    def meets_hood(t, y):
+        return math.hypot(y[0] - cx, y[1] - cz) - R
+
+    meets_hood.terminal, meets_hood.direction = True, 1.0
+    # start a hair after take-off: at t = 0 the stream is on the circle
+    flight = solve_ivp(fly, (1e-6, 2.0), [y0[0] + 1e-6 * y0[2], y0[1] + 1e-6 * y0[3], y0[2], y0[3] - 1e-6 * G],
+                       events=meets_hood, rtol=1e-12, atol=1e-12)
+    xh, zh = flight.y_events[0][0][:2]
+    assert math.degrees(math.atan2(zh - cz, xh - cx)) == pytest.approx(landing, abs=1e-3)
+
+    mu_w = case.liner(hood.liner).wall_friction
+    B = min(stream_width(case), hood.width_m)
+    q, rho, kv = case.feed_conveyor.mass_flow_kgs, case.material.bulk_density_kgm3, case.chute_flow.k_v
+
+    def roberts(theta, y):
+        v = math.sqrt(y[0])
+        mu = mu_w * (1.0 + kv * q / (rho * B * B * v))
+        return [2.0 * mu * y[0] - 2.0 * G * R * (math.cos(theta) + mu * math.sin(theta))]
+
+    after = hood_rows[hood_rows.theta_deg <= landing + 1e-9]
+    v_land = float(after.v_mps.iloc[0])
+    assert float(after.theta_deg.iloc[0]) == pytest.approx(landing)
+    theta_end = math.radians(flow.hood.exit_theta_deg)
+    ode = solve_ivp(roberts, (math.radians(landing), theta_end), [v_land**2], method="DOP853",
+                    rtol=1e-11, atol=1e-12, dense_output=True)
+    expected = np.sqrt(ode.sol(np.radians(after.theta_deg.to_numpy()))[0])
+    fine = np.linspace(math.radians(landing), theta_end, 2001)
+    v_fine = np.sqrt(ode.sol(fine)[0])
+    curvature = np.max(np.abs(np.gradient(np.gradient(v_fine, fine), fine)))  # |d²v/dθ²| [m/s/rad²]
+    tol = math.radians(0.5) ** 2 / 8 * curvature + 1e-6
+    np.testing.assert_allclose(after.v_mps.to_numpy(), expected, rtol=0, atol=tol)
+    assert tol < 1e-3  # the bound itself is tight enough to mean something
