@@ -14,7 +14,7 @@ setup: $(STAMP) system-deps
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --quiet --upgrade pip
-	$(BIN)/pip install --quiet -e '.[test]'
+	$(BIN)/pip install --quiet -e '.[test,docs]'
 	touch $(STAMP)
 
 # LIGGGHTS (the DEM engine) and Chromium (the report's browser test) come from
@@ -24,7 +24,7 @@ system-deps:
 	command -v liggghts >/dev/null 2>&1 || missing="$$missing liggghts liggghts-doc"; \
 	command -v chromium >/dev/null 2>&1 || missing="$$missing chromium"; \
 	if [ -n "$$missing" ]; then \
-	  echo "installing from Debian's packages:$$missing"; \
+	  echo "installing from Debian's packages:$$missing (a few minutes, once)"; \
 	  apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq $$missing >/dev/null; \
 	fi
 

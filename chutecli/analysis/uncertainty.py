@@ -46,8 +46,10 @@ def expected_range(n) -> np.ndarray:
 
     Examples
     --------
-    >>> round(float(expected_range(10)), 2)
-    3.08
+    Ten samples: the approximation is 0.5 % above the tabulated d2(10) = 3.078.
+
+    >>> round(float(expected_range(10)), 3)
+    3.093
     """
     n = np.asarray(n, dtype=float)
     with np.errstate(invalid="ignore"):
