@@ -1,0 +1,55 @@
+"""The documentation site: it builds, every page is in it, every internal link and anchor resolves."""
+
+from __future__ import annotations
+
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from chutecli.case_reference import case_keys, case_reference_markdown
+from chutecli.spec.model import Case, Hood
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_site_builds_strictly_with_every_page(tmp_path):
+    """`mkdocs build --strict` fails on any warning; mkdocs.yml turns every broken internal link,
+    missing anchor and page left out of the navigation into one.  No network is used."""
+    site = tmp_path / "site"
+    run = subprocess.run([sys.executable, "-m", "mkdocs", "build", "--strict", "--site-dir", str(site)],
+                         cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert run.returncode == 0, run.stderr[-3000:]
+    pages = [p.stem for p in (ROOT / "docs").glob("*.md")]
+    for page in pages:
+        built = site / ("index.html" if page == "index" else f"{page}/index.html")
+        assert built.is_file(), f"docs/{page}.md is not in the site"
+    cli = (site / "cli" / "index.html").read_text()
+    assert 'id="chute-dem-run"' in cli and "--out" in cli  # generated from click, subcommands included
+    assert "hood.radius_m" in (site / "case-file-reference" / "index.html").read_text()
+
+
+def test_case_reference_lists_every_key_with_its_bounds():
+    """Every field of every section appears once, with the bounds pydantic enforces."""
+    sections = case_keys()
+    paths = [key.path for _, _, keys in sections for key in keys]
+    assert len(paths) == len(set(paths))
+    top = {key.path for _, model, keys in sections if model is Case for key in keys}
+    assert top == set(Case.model_fields)
+    hood = {key.path: key for _, model, keys in sections if model is Hood for key in keys}
+    assert set(hood) == {f"hood.{name}" for name in Hood.model_fields}
+    assert hood["hood.radius_m"].bounds == "> 0" and hood["hood.radius_m"].unit == "m"
+    assert hood["hood.radius_m"].default == "required"
+    assert hood["hood.theta_start_deg"].bounds == "≥ -10, ≤ 180"
+    text = case_reference_markdown()
+    assert "`spoon.converging.exit_width_m`" in text and "`recordings[].zone`" in text
+
+
+def test_readme_links_point_at_files_that_exist():
+    readme = (ROOT / "README.md").read_text()
+    targets = re.findall(r"\]\(([^)#\s]+)(?:#[^)]*)?\)", readme)
+    local = [t for t in targets if not re.match(r"[a-z]+:", t)]
+    missing = [t for t in local if not (ROOT / t).exists()]
+    assert not missing, missing
