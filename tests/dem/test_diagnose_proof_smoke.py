@@ -1,6 +1,6 @@
 """A small version of the diagnosis proof, for real: LIGGGHTS makes the baseline and a
 recording with air drag concealed; `chute diagnose` sees only the case handed on and its
-recordings (the full proof: benchmarks/diagnose_proof.py, results in the README)."""
+recordings (the full proof: benchmarks/diagnose_proof.py, results in docs/diagnosis.md)."""
 
 from __future__ import annotations
 
