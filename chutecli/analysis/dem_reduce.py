@@ -6,19 +6,24 @@
   run's second half, and the window starts once every section's smoothed flow stays
   within ``STEADY_TOLERANCE`` of its plateau to the end.
 * **Velocity by angle** as the paper measured it: particles in the layer next to the
-  liner (centre within one particle diameter of the arc), between the side walls, in
+  liner (centre within one particle diameter of the arc; for coarse-grained parcels,
+  surface within half a *physical* diameter, :mod:`chutecli.dem.coarse_graining`), between the side walls, in
   5 deg bins (:mod:`chutecli.analysis.binning`, the code that bins rig tracks), speed in
   the x-z plane (the camera's view).
 * **Trajectory envelope** of the free stream: particles past the pulley's tangent
   point that have not yet touched the hood or spoon (tracked by id), upstream of where
   the stream first meets a surface (10th percentile of the first-contact x), lower and
-  upper limit (1st and 99th percentile) of z per x bin.
+  upper limit (1st and 99th percentile) of z per x bin; for parcels, shifted inwards by
+  parcel radius minus particle radius (the centres of the outermost physical particles).
 * **Mass balance**: inserted, in the domain, delivered to the sink, lost.
 * **Samples kept**: the individual liner-layer samples (particle id, time, angle,
   speed) and free-stream points (id, time, x, z) behind the tables and the envelope,
   so that a rig's way of recording can be replayed on the run
   (:mod:`chutecli.analysis.synth`).  They cost a few columns more than the arrays the
   reduction holds anyway.
+* **Streaming**: the dumps are read twice, one frame after the other (the flow and
+  the steady window first, then the layers and the free stream), so at most two frames
+  are in memory whatever the length of the run (``make bench`` measures the peak).
 """
 
 from __future__ import annotations
@@ -32,6 +37,7 @@ import numpy as np
 import pandas as pd
 
 from chutecli.analysis.binning import bin_speeds
+from chutecli.dem.coarse_graining import analysis_lengths
 from chutecli.dem.dumps import DumpFrame, read_series
 from chutecli.dem.engine import read_manifest
 from chutecli.errors import EngineError
@@ -132,15 +138,35 @@ def steady_window(times: np.ndarray, flow: np.ndarray, smoothing_s: float = SMOO
     return float(times[start_i]), float(times[-1]), plateau
 
 
-def _zone_layer(frame: DumpFrame, arc: dict, kind: str, d: float):
+def _zone_layer(frame: DumpFrame, arc: dict, kind: str, layer_m: float):
     cx, cz = arc["centre_m"]
     x, z = frame["x"], frame["z"]
     r = np.hypot(x - cx, z - cz)
     theta = arc_theta(kind, (cx, cz), x, z)
     lo, hi = sorted((arc["theta_start_deg"], arc["theta_end_deg"]))
     inside = (r <= arc["radius_m"]) & (theta >= lo - 2.5) & (theta <= hi + 2.5) & (np.abs(frame["y"]) <= arc["width_m"] / 2)
-    layer = inside & (arc["radius_m"] - r <= d)
+    layer = inside & (arc["radius_m"] - r <= layer_m)
     return theta, layer, inside, r
+
+
+def _arc_flows(a: DumpFrame, b: DumpFrame, arcs: dict, sections: list[str], z_level: float) -> dict[str, float]:
+    """Mass [kg] crossing each section (an arc's middle, or the level z) from frame a to frame b."""
+    common, ia, ib = np.intersect1d(a["id"], b["id"], assume_unique=True, return_indices=True)
+    out = {name: 0.0 for name in sections}
+    if common.size == 0:
+        return out
+    for name in sections:
+        if name == "level":
+            crossed = (a["z"][ia] > z_level) & (b["z"][ib] <= z_level)
+        else:
+            arc = arcs[name]
+            mid = 0.5 * (arc["theta_start_deg"] + arc["theta_end_deg"])
+            ta, _, ina, _ = _zone_layer(a, arc, name, arc["radius_m"])
+            tb, _, inb, _ = _zone_layer(b, arc, name, arc["radius_m"])
+            sign = 1.0 if name == "hood" else -1.0  # the hood runs towards decreasing θ
+            crossed = (sign * ta[ia] > sign * mid) & (sign * tb[ib] <= sign * mid) & ina[ia] & inb[ib]
+        out[name] = float(np.sum(b["mass"][ib][crossed]))
+    return out
 
 
 def reduce_run(directory: str | Path, *, steady_from_s: Optional[float] = None) -> DemResult:
@@ -159,34 +185,34 @@ def reduce_run(directory: str | Path, *, steady_from_s: Optional[float] = None) 
     directory = Path(directory)
     manifest = read_manifest(directory)
     dt = float(manifest["timestep_s"])
-    d = float(max(manifest["particle_diameters_m"]))
+    d_parcel = float(max(manifest["particle_diameters_m"]))
+    # runs recorded before coarse-graining have no physical diameters: their parcels are the particles
+    lengths = analysis_lengths(float(max(manifest.get("physical_particle_diameters_m") or [d_parcel])), d_parcel)
+    d = lengths.physical_diameter_m
     arcs = manifest.get("arcs", {})
-    frames = [f for f in read_series(directory / "dumps")]
-    if len(frames) < (4 if steady_from_s is None else 1):
-        raise EngineError(f"{directory}: {len(frames)} dump frames; a run needs several to be analysed")
-    times = np.array([f.timestep * dt for f in frames])
 
-    # --- flow through each arc's middle (or a level below the pulley), particles
+    # --- pass 1: flow through each arc's middle (or a level below the pulley), particles
     # crossing it between frames; steady once every one of them has levelled off
     sections = list(arcs) or ["level"]
     z_level = -0.3 - manifest["belt_radius_m"]
-    flows = {name: np.zeros(times.size) for name in sections}
-    for k in range(1, len(frames)):
-        a, b = frames[k - 1], frames[k]
-        common, ia, ib = np.intersect1d(a["id"], b["id"], assume_unique=True, return_indices=True)
-        if common.size == 0:
-            continue
+    time_list: list[float] = []
+    flow_lists: dict[str, list[float]] = {name: [] for name in sections}
+    previous: Optional[DumpFrame] = None
+    last_mass = 0.0
+    for frame in read_series(directory / "dumps"):
+        time_list.append(frame.timestep * dt)
+        crossed = (_arc_flows(previous, frame, arcs, sections, z_level) if previous is not None
+                   else dict.fromkeys(sections, 0.0))
         for name in sections:
-            if name == "level":
-                crossed = (a["z"][ia] > z_level) & (b["z"][ib] <= z_level)
-            else:
-                arc = arcs[name]
-                mid = 0.5 * (arc["theta_start_deg"] + arc["theta_end_deg"])
-                ta, _, ina, _ = _zone_layer(a, arc, name, arc["radius_m"])
-                tb, _, inb, _ = _zone_layer(b, arc, name, arc["radius_m"])
-                sign = 1.0 if name == "hood" else -1.0  # the hood runs towards decreasing θ
-                crossed = (sign * ta[ia] > sign * mid) & (sign * tb[ib] <= sign * mid) & ina[ia] & inb[ib]
-            flows[name][k] = float(np.sum(b["mass"][ib][crossed])) / (times[k] - times[k - 1])
+            span = time_list[-1] - time_list[-2] if len(time_list) > 1 else 1.0
+            flow_lists[name].append(crossed[name] / span)
+        last_mass = float(np.sum(frame["mass"])) if frame.n_atoms else 0.0
+        previous = frame
+    del previous
+    times = np.array(time_list)
+    if times.size < (4 if steady_from_s is None else 1):
+        raise EngineError(f"{directory}: {times.size} dump frames; a run needs several to be analysed")
+    flows = {name: np.array(v) for name, v in flow_lists.items()}
     flow_zone = sections[0]
     warnings: list[str] = []
     if steady_from_s is None:
@@ -227,12 +253,14 @@ def reduce_run(directory: str | Path, *, steady_from_s: Optional[float] = None) 
     beta = math.radians(manifest["inclination_deg"])
     x_tangent = -manifest["belt_radius_m"] * math.sin(beta)
     used = 0
-    for f, t in zip(frames, times):
+    # --- pass 2: liner layers and the free stream, one frame at a time
+    for f in read_series(directory / "dumps"):
+        t = f.timestep * dt
         ids = f["id"]
         near = np.zeros(ids.size, dtype=bool)
         for kind, arc in arcs.items():
-            theta, layer, inside, r = _zone_layer(f, arc, kind, d)
-            near |= inside & (arc["radius_m"] - r <= 2 * d)
+            theta, layer, inside, r = _zone_layer(f, arc, kind, lengths.layer_m)
+            near |= inside & (arc["radius_m"] - r <= lengths.near_m)
             if t >= t0:
                 speed = np.hypot(f["vx"], f["vz"])[layer]
                 thetas[kind].append(theta[layer])
@@ -249,7 +277,7 @@ def reduce_run(directory: str | Path, *, steady_from_s: Optional[float] = None) 
             used += 1
             free = (f["x"] > x_tangent + d) & ~was_touched
             if manifest.get("receiving_surface_z_m") is not None:
-                free &= f["z"] > manifest["receiving_surface_z_m"] + 2 * d
+                free &= f["z"] > manifest["receiving_surface_z_m"] + lengths.near_m
             env_x.append(f["x"][free])
             env_z.append(f["z"][free])
             env_id.append(ids[free])
@@ -274,11 +302,10 @@ def reduce_run(directory: str | Path, *, steady_from_s: Optional[float] = None) 
         x_cut = float(np.percentile(np.concatenate(first_contact_x), 10))
         keep = ex < x_cut
         ez, ex, eid, et = ez[keep], ex[keep], eid[keep], et[keep]
-    envelope = _envelope(ex, ez, d, str(directory))
+    envelope = _envelope(ex, ez, d, str(directory), edge_offset_m=lengths.edge_offset_m)
     free_points = pd.DataFrame({"id": eid, "t_s": et, "x_m": ex, "z_m": ez})
 
-    last = frames[-1]
-    in_domain = float(np.sum(last["mass"])) if last.n_atoms else 0.0
+    in_domain = last_mass
     inserted = float(manifest.get("inserted_kg") or 0.0)
     delivered = float(manifest.get("delivered_kg") or 0.0)
     lost = inserted - in_domain - delivered
@@ -300,7 +327,11 @@ def _floats(parts: list) -> np.ndarray:
     return np.concatenate(parts).astype(float) if parts else np.array([], dtype=float)
 
 
-def _envelope(x: np.ndarray, z: np.ndarray, d: float, source: str) -> Optional[Envelope]:
+def _envelope(x: np.ndarray, z: np.ndarray, d: float, source: str, *, edge_offset_m: float = 0.0) -> Optional[Envelope]:
+    """Lower and upper limit of the stream per x bin of 2 d (at least 10 mm).
+
+    ``edge_offset_m`` moves each limit outwards: the outermost physical particle's
+    centre lies that much further out than the centre of the parcel standing for it."""
     if x.size < 20:
         return None
     width = max(2 * d, 0.01)
@@ -312,8 +343,8 @@ def _envelope(x: np.ndarray, z: np.ndarray, d: float, source: str) -> Optional[E
         if zz.size < 10:  # too few samples for a percentile
             continue
         xs.append(0.5 * (edges[i] + edges[i + 1]))
-        lo.append(np.percentile(zz, ENVELOPE_PERCENTILES[0]))
-        hi.append(np.percentile(zz, ENVELOPE_PERCENTILES[1]))
+        lo.append(np.percentile(zz, ENVELOPE_PERCENTILES[0]) - edge_offset_m)
+        hi.append(np.percentile(zz, ENVELOPE_PERCENTILES[1]) + edge_offset_m)
     if not xs:
         return None
     return Envelope(np.array(xs), np.array(lo), np.array(hi), source=source)

@@ -32,6 +32,7 @@ import numpy as np
 
 from chutecli import __version__
 from chutecli.constants import G
+from chutecli.dem.coarse_graining import cohesion_energy_density, parcel_diameters, rolling_friction
 from chutecli.dem.timestep import MAX_RAYLEIGH_FRACTION, plan_timestep
 from chutecli.errors import CaseError
 from chutecli.geometry.mesh import TriMesh
@@ -124,7 +125,7 @@ def auxiliary_meshes(case: Case, meshes: dict[str, TriMesh]) -> dict[str, TriMes
     normal = np.array([-math.sin(beta), 0.0, math.cos(beta)])
     tangent = fc.belt_radius_m * normal
     b = burden(case)
-    d = _diameters(case).max()
+    d = simulated_diameters(case).max()
     start = tangent - (case.dem.feed_length_m - INSERT_OFFSET_M) * travel
     half = 0.5 * min(b.width_m + 2 * d, fc.belt_width_m - d)
     h0, h1 = 0.5 * d, max(1.5 * b.height_m, 3 * d)
@@ -135,7 +136,13 @@ def auxiliary_meshes(case: Case, meshes: dict[str, TriMesh]) -> dict[str, TriMes
     return {"insert_face": face, "sink": sink}
 
 
+def simulated_diameters(case: Case) -> np.ndarray:
+    """Diameters of the simulated spheres [m]: the particles' times ``dem.coarse_graining``."""
+    return parcel_diameters(_diameters(case), case.dem.coarse_graining)
+
+
 def _diameters(case: Case) -> np.ndarray:
+    """Diameters of the particles the simulation stands for [m] (before coarse-graining)."""
     if case.dem.particle_diameter_m is not None:
         return np.array([case.dem.particle_diameter_m])
     m = case.material
@@ -221,7 +228,7 @@ def deck_context(case: Case, meshes: dict[str, TriMesh], *, n_procs: int = 1) ->
         "box_hi": hi,
         **{k: mat[k] for k in ("n_types", "types", "friction", "restitution", "rolling_model", "rolling_friction",
                                "restraint", "free_type", "restrained_type", "cohesion", "cohesion_matrix",
-                               "templates", "distribution_seed")},
+                               "templates", "distribution_seed", "coarse_graining", "physical_diameters_m")},
         "skin_m": skin,
         "bin_size_m": BIN_DIAMETERS * 2 * r_max,
         "timestep_s": dt,
@@ -311,13 +318,15 @@ def material_context(case: Case, liners: list[str]) -> dict[str, Any]:
         friction[:2, t - 1] = friction[t - 1, :2] = liner.wall_friction
         if liner.restitution is not None:
             restitution[:2, t - 1] = restitution[t - 1, :2] = liner.restitution
+    k = dem.coarse_graining
     rolling = np.zeros((n_types, n_types))
     rolling[restrained_type - 1, :] = friction[restrained_type - 1, :]
     rolling[:, restrained_type - 1] = friction[:, restrained_type - 1]
+    rolling = np.vectorize(lambda mu_r: rolling_friction(mu_r, k))(rolling)
     cohesion = np.zeros((n_types, n_types))
-    cohesion[:2, :] = cohesion[:, :2] = dem.cohesion_energy_density_jm3
+    cohesion[:2, :] = cohesion[:, :2] = cohesion_energy_density(dem.cohesion_energy_density_jm3, k)
 
-    diameters = _diameters(case)
+    diameters = simulated_diameters(case)
     fractions = _size_fractions(case)
     templates = []
     seed = dem.seed
@@ -331,7 +340,8 @@ def material_context(case: Case, liners: list[str]) -> dict[str, Any]:
                 "seed": seed, "type": ptype[name], "density_kgm3": m.particle_density_kgm3, "radius_m": d / 2,
                 "fraction": share * f,
                 "comment": f"{name}, d = {1000 * d:g} mm "
-                           f"(material.restraint, {'dem.particle_diameter_m' if dem.particle_diameter_m else 'material'})",
+                           f"(material.restraint, {'dem.particle_diameter_m' if dem.particle_diameter_m else 'material'}"
+                           f"{f' x dem.coarse_graining = {k:g}' if k != 1 else ''})",
             })
     distribution_seed = _next_prime_seed(seed)
     return {
@@ -351,4 +361,6 @@ def material_context(case: Case, liners: list[str]) -> dict[str, Any]:
         "distribution_seed": distribution_seed,
         "next_seed": distribution_seed,
         "diameters_m": diameters,
+        "physical_diameters_m": _diameters(case),
+        "coarse_graining": k,
     }

@@ -61,6 +61,9 @@ class TransferTemplate:
             "duration_s": ctx["duration_s"],
             "mass_flow_kgs": ctx["mass_flow_kgs"],
             "particle_diameters_m": sorted({2 * t["radius_m"] for t in ctx["templates"]}),
+            # the particles the parcels stand for: the analysis sets its lengths in their size
+            "physical_particle_diameters_m": sorted(float(d) for d in ctx["physical_diameters_m"]),
+            "coarse_graining": ctx["coarse_graining"],
             "arcs": arcs,
             "receiving_surface_z_m": c.receiving_conveyor.surface_z_m if c.receiving_conveyor else None,
             "belt_radius_m": c.feed_conveyor.belt_radius_m,

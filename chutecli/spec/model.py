@@ -268,6 +268,12 @@ class DEM(_Section):
     seed: Annotated[int, Field(gt=10000)] = 32452843
     #: Particle diameter used in the simulation instead of the material's (a coarse-grained smoke run).
     particle_diameter_m: Optional[Positive] = None
+    #: Coarse-graining factor k: each simulated parcel is k times the particle diameter, with
+    #: the scaling rules of docs/coarse-graining.md (density, friction, restitution and
+    #: Young's modulus kept, cohesion energy density x k, mass rate kept, time step from the
+    #: parcel's Rayleigh time).  1 = full size.  Applied in the deck (LIGGGHTS-PUBLIC 3.8
+    #: has no coarse-graining command).
+    coarse_graining: Annotated[float, Field(ge=1, le=10)] = 1.0
 
 
 class Recording(_Section):
