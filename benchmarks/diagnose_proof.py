@@ -54,7 +54,7 @@ OUT = ROOT / "out" / "diagnose_proof"
 CHUTE = [sys.executable, "-m", "chutecli", "-q"]
 DEFAULT_CASES = ("cases/diagnose/smoke_transfer.yaml", "cases/diagnose/smoke_transfer_10tph.yaml")
 NULL_SEED_BASE = 100  # nulls use seeds 101, 102, ...: never an effect run's insertion seed
-VERDICTS_EXTRA = ("none", "ambiguous", "ambiguous (truth in group)", "failed")
+VERDICTS_EXTRA = ("none", "ambiguous", "ambiguous (truth in group)", "unexplained", "failed")
 
 
 def _cohesion(case) -> float:
@@ -109,7 +109,7 @@ class Record:
 
     case: str
     truth: str
-    verdict: str  # an effect name, "none", "ambiguous" or "failed"
+    verdict: str  # an effect name, "none", "ambiguous", "unexplained" or "failed"
     group: Optional[list[str]] = None  # the ambiguous group (containing the truth, if one does)
     value: Optional[float] = None  # the concealed value
     seed: Optional[int] = None

@@ -169,7 +169,8 @@ def _arc_flows(a: DumpFrame, b: DumpFrame, arcs: dict, sections: list[str], z_le
     return out
 
 
-def reduce_run(directory: str | Path, *, steady_from_s: Optional[float] = None) -> DemResult:
+def reduce_run(directory: str | Path, *, steady_from_s: Optional[float] = None,
+               layer_depth_m: Optional[float] = None) -> DemResult:
     """Read a run's dumps and reduce them (see the module docstring).
 
     Parameters
@@ -181,6 +182,10 @@ def reduce_run(directory: str | Path, *, steady_from_s: Optional[float] = None) 
         result's warnings say the window was given.  The free stream still needs the
         frames from the run's start (to know who has touched a surface): a series that
         starts late gets a warning that its envelope is not to be trusted.
+    layer_depth_m : depth of the liner layer whose speeds are tabulated [m]; None (the
+        default) is the analysis length of the run (one physical particle diameter).
+        Another depth is one of the definitions recordings cannot pin down
+        (benchmarks/structural_uncertainty.py).
     """
     directory = Path(directory)
     manifest = read_manifest(directory)
@@ -259,7 +264,7 @@ def reduce_run(directory: str | Path, *, steady_from_s: Optional[float] = None) 
         ids = f["id"]
         near = np.zeros(ids.size, dtype=bool)
         for kind, arc in arcs.items():
-            theta, layer, inside, r = _zone_layer(f, arc, kind, lengths.layer_m)
+            theta, layer, inside, r = _zone_layer(f, arc, kind, layer_depth_m or lengths.layer_m)
             near |= inside & (arc["radius_m"] - r <= lengths.near_m)
             if t >= t0:
                 speed = np.hypot(f["vx"], f["vz"])[layer]

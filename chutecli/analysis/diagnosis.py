@@ -15,10 +15,13 @@ every zone (trajectory envelope, hood, spoon) the recordings cover is used joint
    baseline the surrogate supplies only the *change* the effect makes, added to the
    DEM's own prediction.
 4. **Decide**: likelihood-ratio test (chi-bar-squared when the null is on the
-   parameter's bound), BIC, the fitted value inside its physical range and off the
-   search bounds, and a held-out check (leave one zone or operating point out).
-   Effects whose fits the data cannot tell apart are reported together as ambiguous,
-   with the measurement that would separate them.
+   parameter's bound), BIC, the fitted value off the search bounds, and a held-out
+   check (leave one zone or operating point out); then the posterior probability of
+   every effect and of the null from priors set before the data
+   (:mod:`chutecli.analysis.priors`), and the verdict from both
+   (:mod:`chutecli.analysis.verdict`: an effect, ``none``, ``ambiguous`` with the
+   measurement that would separate the rivals, or ``unexplained``).  The plausibility
+   flag (the value inside the prior's central 95 %) is reported, not a veto.
 5. The chosen effect's fitted model is what :mod:`chutecli.report.diagnosis` plots
    against the baseline; ``chute diagnose --confirm-dem`` re-runs DEM with it.
 """
@@ -39,6 +42,8 @@ from chutecli.analysis import uncertainty as unc
 from chutecli.analysis.comparison import RecordedTable, model_at, recorded_tables
 from chutecli.analysis.dem_tables import DemTables
 from chutecli.analysis.effects import EFFECTS, Effect
+from chutecli.analysis.priors import log_evidence, posterior_probabilities, prior_for
+from chutecli.analysis.verdict import Candidate, decide
 from chutecli.analysis.scan import scan, window_p_value
 from chutecli.errors import CaseError
 from chutecli.spec.model import Case
@@ -49,9 +54,6 @@ log = logging.getLogger("chutecli")
 
 #: Significance level of every test of the diagnosis.
 ALPHA = 0.05
-#: Fits whose chi-square differ by less than this are not told apart (a BIC difference
-#: below 2 is "not worth more than a bare mention", Kass & Raftery 1995).
-AMBIGUITY_DCHI2 = 2.0
 #: An augmented model must lower BIC by at least this much ("positive" evidence).
 EVIDENCE_DBIC = -2.0
 #: A fitted value within this share of the search range of an end is "at the bound".
@@ -320,6 +322,12 @@ class EffectFit:
     shown_name: str = ""
     shown_value: float = math.nan
     shown_interval: tuple[float, float] = (math.nan, math.nan)
+    #: the prior (set before the data) and the evidence of the effect's model
+    prior_basis: str = ""
+    log_evidence: float = math.nan
+    log_evidence_laplace: float = math.nan
+    #: posterior probability of this effect being the one missing (filled by diagnose)
+    probability: float = math.nan
     #: every (value, chi2) evaluated, for the profile plot
     profile: list[tuple[float, float]] = field(default_factory=list)
     prediction: Optional[np.ndarray] = None
@@ -456,14 +464,16 @@ def judge(fit: EffectFit, n_candidates: int) -> None:
             why.append(f"no significant improvement (p = {fit.p_value:.3g}, Bonferroni level {ALPHA / max(n_candidates, 1):.3g})")
         if not fit.delta_bic <= EVIDENCE_DBIC:
             why.append(f"BIC not lowered enough (delta BIC {fit.delta_bic:+.1f})")
-        if not fit.in_range:
-            why.append(f"{fit.parameter} = {fit.value:.4g} outside its physical range {fit.physical_range[0]:.4g}-{fit.physical_range[1]:.4g}")
         if fit.at_bound:
             why.append(f"{fit.parameter} stuck at its search bound")
         if not (fit.heldout_rmse_after < fit.heldout_rmse_before):
             why.append("does not predict held-out bins better")
     fit.rejected_because = why
     fit.accepted = not why
+    if fit.applicable and not fit.in_range:
+        # the plausibility flag: priced in by the prior, reported, not a veto
+        fit.rejected_because = why + [f"(flag) {fit.parameter} = {fit.value:.4g} outside its plausible range "
+                                      f"{fit.physical_range[0]:.4g}-{fit.physical_range[1]:.4g} (prior 95 %)"]
 
 
 # ---------------------------------------------------------------------------- result
@@ -498,13 +508,17 @@ class Diagnosis:
     significant: bool
     fits: dict[str, EffectFit]
     verdict: str
-    explained: bool
+    #: posterior probability of each explanation ("none": the baseline misses nothing)
+    probabilities: dict[str, float]
     indistinguishable: list[list[str]]
     separating: dict
     joint: Optional[dict]
     base_prediction: np.ndarray
     screening_s: float = math.nan
+    verdict_reason: str = ""
     summary_lines: list[str] = field(default_factory=list)
+    #: the DEM stage (--resolve): its own verdict, which then is the verdict; screening kept
+    resolve: Optional[dict] = None
 
     @property
     def mismatch(self) -> list[Mismatch]:
@@ -516,7 +530,8 @@ class Diagnosis:
     def as_dict(self) -> dict:
         return {
             "verdict": self.verdict,
-            "explained": self.explained,
+            "verdict_reason": self.verdict_reason,
+            "probabilities": self.probabilities,
             "baseline": self.baseline,
             "mismatch": [m.as_dict() for m in self.mismatch],
             "scan": [w.as_dict() for w in self.windows],
@@ -543,6 +558,7 @@ class Diagnosis:
             "notes": self.notes,
             "screening_s": self.screening_s,
             "summary": self.summary_lines,
+            "resolve": self.resolve,
         }
 
     def bins_frame(self) -> pd.DataFrame:
@@ -691,33 +707,48 @@ def diagnose(ops: list[OperatingPointData], effects: Optional[list[str]] = None)
     for f in fits.values():
         judge(f, n_applicable)
 
-    accepted = sorted((f for f in fits.values() if f.accepted), key=lambda f: f.chi2)
-    indistinguishable: list[list[str]] = []
+    probabilities = attach_probabilities(fits, ops[0].case, chi2_base)
+    ruling = decide(significant, candidates_of(fits), probabilities["none"])
+    verdict, indistinguishable = ruling.verdict, ruling.groups
     separating: dict = {}
-    explained = False
-    if not significant:
-        verdict = "none"
-    elif not accepted:
-        verdict = "ambiguous"
-    else:
-        best = accepted[0]
-        ties = [f for f in accepted if f.chi2 - best.chi2 < AMBIGUITY_DCHI2]
-        explained = True
-        if len(ties) > 1:
-            verdict = "ambiguous"
-            indistinguishable = [[f.effect for f in ties]]
-            separating = separating_measurement(ops, ties)
-        else:
-            verdict = best.effect
+    if indistinguishable:
+        separating = separating_measurement(ops, [fits[n] for n in indistinguishable[0]])
     joint = None
     ranked = sorted((f for f in fits.values() if f.applicable and np.isfinite(f.chi2)), key=lambda f: f.chi2)
     if significant and len(ranked) >= 2:
         joint = _joint_fit(predictor, obs, ranked[0], ranked[1])
     result = Diagnosis(ops, obs, baseline, notes, chi2_base, p_global, p_scan, windows, significant, fits, verdict,
-                       explained, indistinguishable, separating, joint, base_pred)
+                       probabilities, indistinguishable, separating, joint, base_pred)
+    result.verdict_reason = ruling.reason
     result.screening_s = time.perf_counter() - t0
     result.summary_lines = summarise(result)
     return result
+
+
+def attach_probabilities(fits: dict[str, EffectFit], case: Case, chi2_base: float) -> dict[str, float]:
+    """Each applicable fit's prior, evidence and posterior probability; the null's under ``"none"``."""
+    log_z = {}
+    for f in fits.values():
+        if not (f.applicable and f.profile and np.isfinite(f.chi2)):
+            continue
+        prior = prior_for(EFFECTS[f.effect], case)
+        f.prior_basis = prior.basis
+        try:
+            ev = log_evidence(f.profile, prior, f.search_range)
+        except ValueError as exc:
+            log.debug("%s: no evidence (%s)", f.effect, exc)
+            continue
+        f.log_evidence, f.log_evidence_laplace = ev.log_evidence, ev.log_evidence_laplace
+        log_z[f.effect] = ev.log_evidence
+    probabilities = posterior_probabilities(log_z, chi2_base)
+    for f in fits.values():
+        f.probability = probabilities.get(f.effect, 0.0 if f.applicable else math.nan)
+    return probabilities
+
+
+def candidates_of(fits: dict[str, EffectFit]) -> list[Candidate]:
+    return [Candidate(f.effect, f.chi2, f.probability, f.accepted) for f in fits.values()
+            if f.applicable and np.isfinite(f.chi2)]
 
 
 # --------------------------------------------------------------------------- words
@@ -747,15 +778,26 @@ def summarise(d: Diagnosis) -> list[str]:
                          f"(95 % interval of the {chosen.shown_name}: {lo:.3g} to {hi:.3g}; "
                          f"delta BIC {chosen.delta_bic:+.1f}, held-out RMSE {chosen.heldout_rmse_before:.2f} -> "
                          f"{chosen.heldout_rmse_after:.2f} standard errors).")
+        if chosen is not None and not chosen.in_range:
+            lines.append(f"Flag: {chosen.effect.replace('_', ' ')} lies outside its plausible range "
+                         f"{chosen.physical_range[0]:.4g}-{chosen.physical_range[1]:.4g} (prior 95 %): the data demand it "
+                         "against the prior, and no rival fits as well.")
         elif d.indistinguishable:
             group = d.indistinguishable[0]
-            lines.append("Ambiguous: " + " and ".join(g.replace("_", " ") for g in group)
-                         + " explain it equally well: " + "; ".join(d.fits[g].meaning for g in group) + ".")
+            lines.append("Ambiguous: " + " or ".join(g.replace("_", " ") for g in group)
+                         + ": " + "; ".join(f"{d.fits[g].meaning} (posterior {d.fits[g].probability:.2g})" for g in group)
+                         + f" [{d.verdict_reason}].")
             if d.separating:
                 lines.append(f"A measurement that would separate them: {d.separating['measurement']} "
                              f"(predictions differ by {d.separating['separation_in_floors']:.1f} error floors).")
         else:
-            lines.append("No effect of the library explains it within its physical range: verdict ambiguous.")
+            lines.append(f"Unexplained: no effect of the library explains it ({d.verdict_reason}); the baseline "
+                         f"model itself{' (its known model-form difference from DEM is in the error model)' if d.baseline != 'DEM' else ''} "
+                         "or physics outside the library is the cause.")
+    if d.significant:
+        ranked = sorted(d.probabilities.items(), key=lambda kv: -kv[1])
+        lines.append("  posterior probabilities: " + ", ".join(f"{k.replace('_', ' ')} {v:.2g}" for k, v in ranked if v >= 1e-4)
+                     + (" (others < 1e-4)" if any(v < 1e-4 for _, v in ranked) else "") + ".")
     for f in d.fits.values():
         if f.effect == d.verdict or not f.applicable:
             continue

@@ -6,9 +6,10 @@ definition:
 
 * ``null(case)`` - the parameter's value when the effect is absent, i.e. what the case
   file itself says (the baseline);
-* ``physical_range(case)`` - set *before looking at any recording*, from the case's own
-  bench measurements where it has them; a fitted value outside it is not a credible
-  explanation, however well it fits;
+* ``physical_range(case)`` - the plausible range, set *before looking at any recording*:
+  the central 95 % of the effect's prior (:mod:`chutecli.analysis.priors`, from the case's
+  own bench measurements and their stated uncertainty).  A fitted value outside it is
+  flagged and pays for its improbability in the posterior; it is not refused outright;
 * ``search_range(case)`` - where the fit may look (wider than the physical range, so a
   fit that wants an implausible value shows it rather than sticking to a bound);
 * ``surrogate(case, value)`` - the changes to the case for the analytic models
@@ -75,6 +76,15 @@ class Effect:
         return math.isclose(x0, lo, abs_tol=1e-12) or math.isclose(x0, hi, abs_tol=1e-12)
 
 
+def _prior_range(name: str) -> Callable[[Case], tuple[float, float]]:
+    """The central 95 % of the effect's prior (the prior lives in chutecli.analysis.priors)."""
+    def plausible(case: Case) -> tuple[float, float]:
+        from chutecli.analysis.priors import PRIORS
+
+        return PRIORS[name](case).interval95
+    return plausible
+
+
 def chute_liners(case: Case) -> list[str]:
     """The liners of the hood and the spoon (the surfaces the stream rides)."""
     names = [arc.liner for arc in (case.hood, case.spoon) if arc is not None]
@@ -107,24 +117,6 @@ def _drag_dem(case: Case, strength: float) -> Overrides:
 
 
 # --- wall friction: a factor on the bench coefficient of every chute liner.
-
-#: A liner's friction angle may plausibly differ from its bench test by this much [deg]
-#: (wall yield loci of one liner scatter by a few degrees between samples and tests).
-WALL_FRICTION_ANGLE_TOLERANCE_DEG = 5.0
-
-
-def _wall_range(case: Case) -> tuple[float, float]:
-    liners = chute_liners(case)
-    if not liners:
-        return (1.0, 1.0)
-    lo, hi = [], []
-    for name in liners:
-        mu = case.liner(name).wall_friction
-        phi = math.degrees(math.atan(mu))
-        lo.append(math.tan(math.radians(max(phi - WALL_FRICTION_ANGLE_TOLERANCE_DEG, 0.0))) / mu)
-        hi.append(math.tan(math.radians(phi + WALL_FRICTION_ANGLE_TOLERANCE_DEG)) / mu)
-    return (max(lo), min(hi))
-
 
 def _wall_overrides(case: Case, factor: float) -> Overrides:
     return {f"liners.{n}.wall_friction": min(case.liner(n).wall_friction * factor, 1.5) for n in chute_liners(case)}
@@ -237,12 +229,12 @@ EFFECTS: dict[str, Effect] = {
                     "strength 1 is the bench terminal velocity, 0 no drag",
         signature="slows the free stream (lower throw) and every chute in proportion to v^2",
         null=lambda case: 0.0,
-        physical_range=lambda case: (0.1, 4.0),
+        physical_range=_prior_range("air_drag"),
         search_range=lambda case: (0.0, 8.0),
         surrogate=_drag_surrogate,
         dem=_drag_dem,
-        range_basis="terminal velocity between 0.5x and 3.2x the bench (sphericity) value: "
-                    "particles shielded in a stream fall faster, irregular ones slower",
+        range_basis="prior: terminal velocity lognormal about the bench (sphericity) value, log-sd 0.3 "
+                    "(95 %: 0.55x-1.8x): particles shielded in a stream fall faster, irregular ones slower",
         explain=_explain_drag,
         display=lambda case, x: _drag_value(case, x) if x > 0 else math.inf,
         display_name="terminal velocity [m/s]",
@@ -255,11 +247,11 @@ EFFECTS: dict[str, Effect] = {
         signature="changes the speed on hood and spoon in proportion to the wall pressure; "
                   "no effect on the free stream",
         null=lambda case: 1.0,
-        physical_range=_wall_range,
+        physical_range=_prior_range("wall_friction"),
         search_range=lambda case: (0.2, 3.0),
         surrogate=_wall_overrides,
         dem=_wall_overrides,
-        range_basis=f"friction angle within {WALL_FRICTION_ANGLE_TOLERANCE_DEG:g} deg of the bench wall test",
+        range_basis="prior: friction angle normal about the bench wall test, sd 2.5 deg (95 %: +-4.9 deg)",
         inapplicable=lambda case: None if chute_liners(case) else "the case has no hood or spoon",
         explain=_explain_wall,
     ),
@@ -272,11 +264,11 @@ EFFECTS: dict[str, Effect] = {
         signature="like a lower (or higher) wall friction on every liner at once; "
                   "no effect on the free stream",
         null=_restraint_null,
-        physical_range=lambda case: (0.0, 1.0),
+        physical_range=_prior_range("rolling_resistance"),
         search_range=lambda case: (0.0, 1.0),
         surrogate=_rolling_surrogate,
         dem=lambda case, r: {"material.restraint": r},
-        range_basis="a share: 0 (all roll) to 1 (all slide)",
+        range_basis="prior: Beta about the case's restraint, a + b = 8 (the paper's calibrations: 63-88 %)",
         inapplicable=lambda case: None if chute_liners(case) else "the case has no hood or spoon",
         explain=_explain_rolling,
     ),
@@ -288,11 +280,11 @@ EFFECTS: dict[str, Effect] = {
         signature="a shorter, lower throw and a slower, earlier impact; downstream "
                   "surfaces see it only through their entry",
         null=lambda case: 1.0,
-        physical_range=lambda case: (0.85, 1.0),
+        physical_range=_prior_range("belt_slip"),
         search_range=lambda case: (0.5, 1.0),
         surrogate=_slip_surrogate,
         dem=lambda case, s: {"dem.belt_slip_factor": s},
-        range_basis="up to 15 % slip of the burden on the belt at discharge",
+        range_basis="prior: slip half-normal, sd 5 % (95 %: up to 10 % slip at discharge)",
         explain=_explain_slip,
     ),
     "cohesion": Effect(
@@ -303,12 +295,12 @@ EFFECTS: dict[str, Effect] = {
         signature="later release from the pulley (low speeds) and a steady retardation on "
                   "the liners, stronger where the stream is thin",
         null=lambda case: case.material.adhesive_stress_pa,
-        physical_range=lambda case: (case.material.adhesive_stress_pa, 0.5 * _burden_weight_pa(case)),
+        physical_range=_prior_range("cohesion"),
         search_range=lambda case: (case.material.adhesive_stress_pa, 0.95 * _burden_weight_pa(case)),
         surrogate=lambda case, s: {"material.adhesive_stress_pa": s},
         dem=_cohesion_dem,
-        range_basis="from the case's value up to half the burden's weight per area on the belt "
-                    "(beyond it a free-flowing solid would not leave the belt at low speed)",
+        range_basis="prior: half-normal above the case's value, sd a quarter of the burden's weight per area "
+                    "(95 %: about half of it, beyond which a free-flowing solid would not leave the belt at low speed)",
         dem_note="SJKR cohesion energy density from the adhesive stress by the tool's own "
                  "contact-area mapping (sjkr_energy_density) [reconstructed]",
         explain=_explain_cohesion,
@@ -321,11 +313,11 @@ EFFECTS: dict[str, Effect] = {
         signature="more friction where the stream is deep: grows with feed rate and "
                   "as the stream slows",
         null=lambda case: case.chute_flow.k_v,
-        physical_range=lambda case: (0.2, 1.2),
+        physical_range=_prior_range("stream_depth"),
         search_range=lambda case: (0.0, 2.0),
         surrogate=lambda case, k: {"chute_flow.k_v": k},
         dem=_kv_dem,
-        range_basis="Roberts' 0.4-0.6 (the paper), widened to 0.2-1.2",
+        range_basis="prior: normal about 0.5, sd 0.2 (Roberts' 0.4-0.6, the paper)",
         dem_note="DEM resolves stream depth itself; its 'switch' is a feed rate scaled by K_v / K_v(case)",
         inapplicable=_kv_inapplicable,
         explain=_explain_kv,

@@ -107,7 +107,7 @@ def diagnosis_plots(d: Diagnosis) -> list[Plot]:
 
 CANDIDATE_COLUMNS = [
     ("effect", "effect"), ("parameter", "parameter"), ("value", "value"), ("interval", "95 % interval"),
-    ("range", "physical range"), ("delta_bic", "ΔBIC"), ("p_value", "LRT p"),
+    ("range", "plausible range (prior 95 %)"), ("delta_bic", "ΔBIC"), ("p_value", "LRT p"), ("probability", "posterior"),
     ("heldout_rmse_before", "held-out RMSE before [σ]"), ("heldout_rmse_after", "after [σ]"),
     ("accepted", "accepted"), ("meaning", "meaning"), ("why", "rejected because"),
 ]
@@ -120,7 +120,7 @@ def candidate_rows(d: Diagnosis) -> list[dict]:
             "effect": f.effect, "parameter": f.parameter,
             "value": f.value, "interval": f"{f.interval[0]:.4g} – {f.interval[1]:.4g}" if f.applicable else "",
             "range": f"{f.physical_range[0]:.4g} – {f.physical_range[1]:.4g}" if f.applicable else "",
-            "delta_bic": f.delta_bic, "p_value": f.p_value,
+            "delta_bic": f.delta_bic, "p_value": f.p_value, "probability": f.probability,
             "heldout_rmse_before": f.heldout_rmse_before, "heldout_rmse_after": f.heldout_rmse_after,
             "accepted": "yes" if f.accepted else "no", "meaning": f.meaning if f.applicable else (f.reason or ""),
             "why": "; ".join(f.rejected_because),
@@ -140,6 +140,7 @@ def diagnosis_section(d: Diagnosis, plots: list[Plot], confirmation: dict | None
     return {
         "verdict": d.verdict,
         "summary": d.summary_lines,
+        "probabilities": d.probabilities,
         "baseline": d.baseline,
         "mismatch": mismatch,
         "candidates": {"head": [h for _, h in CANDIDATE_COLUMNS],

@@ -82,7 +82,7 @@ def test_scores_and_recovery():
     w = s["wall_friction"]
     assert (w["named"], w["ambiguous_with_truth"], w["wrong"], w["failed"]) == (0, 0, 2, 1)
     text = markdown(_records(), EFFECTS, {"whole proof": 12.0})
-    assert "| air_drag | 1 | 0 | 0 | 1 | 1 | 1 | 0 | 3 |" in text
+    assert "| air_drag | 1 | 0 | 0 | 1 | 1 | 1 | 0 | 0 | 3 |" in text
     assert "False alarms on nulls: 3 of 5 (60 %" in text and "whole proof 12 s" in text
 
 
