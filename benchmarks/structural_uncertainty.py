@@ -191,6 +191,31 @@ def model_form(results: Sequence[str] = MODEL_FORM_RESULTS, results_dir: Path = 
     return out, frame
 
 
+#: The compact copy the error model reads (package data, so an installed chute has it).
+TERMS = ROOT / "chutecli" / "analysis" / "structural_terms.json"
+
+
+def write_terms(record: Path = DEFAULT_RECORD, terms: Path = TERMS) -> Path:
+    """The per-zone, per-class shares of ``structural.json`` and ``model_form.json``, for
+    :func:`chutecli.analysis.uncertainty.structural_sigma` and ``model_form_sigma``."""
+    def compact(zones: dict) -> dict:
+        return {z: {c: next(v[k] for k in ("share", "metres") if k in v) for c, v in cls.items()}
+                for z, cls in zones.items()}
+
+    st = json.loads((record / "structural.json").read_text())
+    mf = json.loads((record / "model_form.json").read_text())
+    data = {
+        "source": str(record.relative_to(ROOT)) if record.is_relative_to(ROOT) else str(record),
+        "written_by": "benchmarks/structural_uncertainty.py (write_terms)",
+        "structural": {"command": st["command"], "definition": st["definition"], "classes": st["classes"],
+                       "zones": compact(st["zones"])},
+        "model_form": {"command": mf["command"], "results": mf["results"], "zones": compact(mf["zones"])},
+        "units": "speed zones: share of the speed; trajectory_z_*: metres",
+    }
+    terms.write_text(json.dumps(data, indent=2, allow_nan=True) + "\n")
+    return terms
+
+
 def _run_variants(case_path: Path, out: Path, seeds: int, fresh: bool, say) -> dict[str, Path]:
     from chutecli.calibrate.sweep import plan_sweep, run_sweep
     from chutecli.dem.engine import EngineProfile
@@ -237,6 +262,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     if args.model_form_only:
         bases = [(f"{Path(c).stem} (smoke)", args.out / Path(c).stem / "runs" / "base", ROOT / c) for c in args.cases]
         write_model_form([b for b in bases if (b[1] / "dem_velocity.csv").is_file()])
+        if (args.record / "structural.json").is_file():
+            say(f"wrote {write_terms(args.record)}")
         return 0
 
     from chutecli.analysis.dem_reduce import reduce_run
@@ -291,6 +318,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
                       for c in args.cases])
     say(json.dumps(shares, indent=1))
     say(f"wrote {args.record / 'structural.json'}")
+    say(f"wrote {write_terms(args.record)}")
     return 0
 
 

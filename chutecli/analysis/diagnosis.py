@@ -223,7 +223,12 @@ def build_observations(ops: list[OperatingPointData]) -> tuple[pd.DataFrame, lis
         obs = obs[~missing].reset_index(drop=True)
     speed = obs.quantity == "speed"
     obs["floor"] = np.where(speed, unc.speed_floor(obs.observed), unc.ENVELOPE_FLOOR_M)
-    obs["sigma"] = unc.total_sigma(obs.se_rec, obs.se_sim, obs.floor)
+    obs["se_model"] = 0.0
+    for (op, zone, quantity), g in obs.groupby(["op", "zone", "quantity"], sort=False):
+        kind = "DEM" if ops[op].dem is not None else "analytic"
+        obs.loc[g.index, "se_model"] = unc.model_sigma(zone, quantity, unc.position_classes(zone, g.position),
+                                                      g.baseline, kind)
+    obs["sigma"] = unc.total_sigma(obs.se_rec, obs.se_sim, obs.floor, obs.se_model)
     obs["sequence"] = obs.groupby(["op", "zone", "quantity"], sort=False).ngroup()
     return obs, notes
 
@@ -552,6 +557,9 @@ class Diagnosis:
                 "speed_floor_share": unc.SPEED_FLOOR_SHARE,
                 "envelope_floor_m": unc.ENVELOPE_FLOOR_M,
                 "dem_samples_per_particle": unc.DEM_SAMPLES_PER_PARTICLE,
+                "model_terms": {"file": unc.STRUCTURAL_TERMS.name,
+                                "source": unc.structural_terms().get("source"),
+                                "kind": "structural" if self.baseline == "DEM" else "structural + model_form"},
             },
             "operating_points": [{"index": op.index, "label": op.label, "case": op.case.source,
                                   "dem": str(op.dem.directory) if op.dem else None} for op in self.ops],

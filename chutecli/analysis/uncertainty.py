@@ -15,10 +15,25 @@ Per bin the residual (recording minus simulation) is judged against
   because one particle is seen in consecutive frames; analytic models: 0);
 * :math:`\\sigma_{floor}` - rig-to-rig scatter that no count averages away
   (:data:`SPEED_FLOOR_MPS`, :data:`SPEED_FLOOR_SHARE`, :data:`ENVELOPE_FLOOR_M`), so that
-  a large count does not make every model "significantly wrong".
+  a large count does not make every model "significantly wrong";
+* :math:`\\sigma_{model}` - what the baseline simulation itself cannot pin down, per zone
+  and per bin position in flow order (entry: the first two bins; exit: the last; interior;
+  envelope: within 0.5 m of the pulley or beyond), read from the recorded study
+  ``structural_terms.json`` (written by ``benchmarks/structural_uncertainty.py`` from
+  ``cases/diagnose/results/structural``): for a DEM baseline the **structural** share (how
+  far chute's DEM tables move under mesh facets, liner-layer depth, insertion and time step,
+  beyond the seed scatter); for an analytic baseline the **model-form** share (Roberts' and
+  the discharge trajectory's own difference from the recorded DEM runs) combined with the
+  structural one, so an analytic baseline names an effect only when the data demand more
+  than the model's known difference.
 """
 
 from __future__ import annotations
+
+import json
+import math
+from functools import lru_cache
+from pathlib import Path
 
 import numpy as np
 from scipy import stats
@@ -84,7 +99,59 @@ def speed_floor(v) -> np.ndarray:
     return np.maximum(SPEED_FLOOR_MPS, SPEED_FLOOR_SHARE * np.abs(np.asarray(v, dtype=float)))
 
 
-def total_sigma(se_rec, se_sim, floor) -> np.ndarray:
+def total_sigma(se_rec, se_sim, floor, se_model=0.0) -> np.ndarray:
     """Combined standard deviation of a residual [same unit]; missing parts count as 0."""
-    parts = [np.nan_to_num(np.asarray(a, dtype=float), nan=0.0) for a in (se_rec, se_sim, floor)]
-    return np.sqrt(parts[0] ** 2 + parts[1] ** 2 + parts[2] ** 2)
+    parts = [np.nan_to_num(np.asarray(a, dtype=float), nan=0.0) for a in (se_rec, se_sim, floor, se_model)]
+    return np.sqrt(sum(p**2 for p in parts))
+
+
+# ------------------------------------------------------- the baseline's own uncertainty
+#: The recorded study the model terms are read from (package data).
+STRUCTURAL_TERMS = Path(__file__).with_name("structural_terms.json")
+#: Envelope positions up to this distance from the pulley are the ``near`` class [m].
+ENVELOPE_NEAR_M = 0.5
+
+
+@lru_cache(maxsize=1)
+def structural_terms() -> dict:
+    """The recorded structural and model-form shares (see the module docstring)."""
+    return json.loads(STRUCTURAL_TERMS.read_text())
+
+
+def position_classes(zone: str, positions) -> np.ndarray:
+    """Class of each bin of one zone's sequence, given in flow order: ``entry`` (first two),
+    ``exit`` (last), ``interior``; an envelope by distance (``near``/``far``)."""
+    positions = np.asarray(positions, dtype=float)
+    if zone == "trajectory":
+        return np.where(positions <= ENVELOPE_NEAR_M, "near", "far")
+    n = positions.size
+    out = np.full(n, "interior", dtype=object)
+    out[: min(2, n)] = "entry"
+    if n > 2:
+        out[-1] = "exit"
+    return out.astype(str)
+
+
+def _share(table: dict, key: str, cls: str) -> float:
+    """A class's share; a class the study did not see gets the zone's largest (conservative)."""
+    zone = table.get(key, {})
+    value = zone.get(cls, math.nan)
+    if value is None or not math.isfinite(value):
+        known = [v for v in zone.values() if v is not None and math.isfinite(v)]
+        value = max(known) if known else 0.0
+    return float(value)
+
+
+def model_sigma(zone: str, quantity: str, classes, values, baseline: str) -> np.ndarray:
+    """The baseline's own standard uncertainty per bin [m/s or m]: structural for ``"DEM"``,
+    model-form and structural in quadrature for an analytic baseline."""
+    terms = structural_terms()
+    key = zone if zone != "trajectory" else f"trajectory_{quantity}"
+    kinds = ["structural"] if baseline == "DEM" else ["structural", "model_form"]
+    values = np.abs(np.asarray(values, dtype=float))
+    scale = values if zone != "trajectory" else np.ones_like(values)
+    total = np.zeros(values.shape)
+    for kind in kinds:
+        share = np.array([_share(terms[kind]["zones"], key, c) for c in classes])
+        total += (share * scale) ** 2
+    return np.sqrt(total)

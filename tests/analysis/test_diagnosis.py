@@ -76,14 +76,16 @@ def test_concealed_drag_is_found_and_recovered(tmp_path, hood_case):
 
 
 def test_implausible_wall_friction_is_flagged_not_walled_off(tmp_path, hood_case):
-    # recordings that need a wall friction factor 1.8 (0.51, the paper's "implausible"
-    # 27 deg, 4.5 prior standard deviations above the bench): the fit finds it, flags it
-    # as outside the plausible range, and - with no rival in the library - names it
-    # (a prior prices the value in; it does not veto what the data demand)
-    case = _recorded_case(tmp_path, hood_case, "wall_friction", 1.8, seed=2)
+    # recordings that need a wall friction factor 2.2 (0.62, 32 deg, 6.5 prior standard
+    # deviations above the bench; a factor 1.8, the paper's "implausible" 27 deg, is no
+    # longer significant on one Roberts-made curve once Roberts' own model-form difference
+    # from DEM is in the error model): the fit finds it, flags it as outside the plausible
+    # range, and - with no rival in the library - names it (a prior prices the value in;
+    # it does not veto what the data demand)
+    case = _recorded_case(tmp_path, hood_case, "wall_friction", 2.2, seed=2)
     d = _diagnose(case, ["wall_friction"])
     fit = d.fits["wall_friction"]
-    assert fit.value == pytest.approx(1.8, abs=0.25)
+    assert fit.value == pytest.approx(2.2, abs=0.25)
     assert not fit.in_range and fit.accepted
     assert any("outside its plausible range" in r for r in fit.rejected_because)
     assert d.verdict == "wall_friction"
@@ -95,23 +97,26 @@ def test_better_fit_is_not_overruled_by_its_prior(tmp_path, hood_case):
     # the issue's blind-bench case: wall friction 7 deg above its bench value (factor 1.5:
     # 15.75 -> 22.9 deg, outside the +-5 deg the old wall allowed) on both Table 2 feed
     # rates, against air drag, which bends a hood curve alike.  On this seed friction fits
-    # clearly better (chi-square 15.8 against 27.5); the old range wall handed the verdict
-    # to drag.  Now: wall friction, flagged as implausible.  (On other seeds drag fits
-    # these recordings better: 14 tracked particles per bin cannot always tell them apart.)
+    # clearly better (chi-square 5.0 against 7.5); the old range wall handed the verdict
+    # to drag.  Now the posterior still favours drag (friction's value is 2.9 prior standard
+    # deviations out), but friction fits clearly better, so the verdict names both: it
+    # may be wall friction or an ambiguous group holding it, never drag alone.  (On other
+    # seeds drag fits these recordings as well: 14 tracked particles per bin cannot always
+    # tell them apart.)
     cases = [_recorded_case(tmp_path, c, "wall_friction", 1.5, seed=4 + i, name=f"r{i}")
              for i, c in enumerate((hood_case, load_case(CASES / "uow_hood_2mps_28tph.yaml")))]
     d = diagnose(operating_points(cases, [load_recordings(c) for c in cases], [None, None]),
                  ["air_drag", "wall_friction"])
     assert d.fits["wall_friction"].chi2 < d.fits["air_drag"].chi2 - 2
     assert not d.fits["wall_friction"].in_range
-    assert d.verdict == "wall_friction"
+    assert d.verdict == "wall_friction" or (d.verdict == "ambiguous" and "wall_friction" in d.indistinguishable[0])
     assert sum(d.probabilities.values()) == pytest.approx(1.0)
 
 
 def test_mismatch_no_effect_explains_is_unexplained(tmp_path, hood_case):
-    # recordings made with a wall friction factor 1.8, offered only belt slip, which cannot
+    # recordings made with a wall friction factor 2.6, offered only belt slip, which cannot
     # act on a hood whose entry is measured: significant, and nothing explains it
-    case = _recorded_case(tmp_path, hood_case, "wall_friction", 1.8, seed=2)
+    case = _recorded_case(tmp_path, hood_case, "wall_friction", 2.6, seed=2)
     d = _diagnose(case, ["belt_slip"])
     assert d.significant
     assert d.verdict == "unexplained"
