@@ -101,7 +101,7 @@ def speed_bins(tables, label: str) -> pd.DataFrame:
                          "rank": rank, "class": position_class(rank, order.size)})
     env = tables.envelope
     if env is not None:
-        floor = tables.manifest.get("receiving_surface_z_m")
+        floor = tables.manifest.receiving_surface_z_m
         floor = -math.inf if floor is None else float(floor) + ENVELOPE_CLEARANCE_M
         for q, vals in (("z_lower", env.z_lower_m), ("z_upper", env.z_upper_m)):
             ok = np.isfinite(vals) & (np.asarray(vals) > floor)
@@ -284,7 +284,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
 
             shutil.rmtree(layer_dir, ignore_errors=True)
             shutil.copytree(runs["base"], layer_dir, ignore=shutil.ignore_patterns("particles"))
-            d = max(base_tables.manifest["particle_diameters_m"])
+            d = max(base_tables.manifest.particle_diameters_m)
             write_dem_outputs(reduce_run(layer_dir, layer_depth_m=2.0 * d))
         tables = {name: read_dem_results(p) for name, p in runs.items() if name != "base"}
         tables["layer"] = read_dem_results(layer_dir)

@@ -47,6 +47,30 @@ class EngineError(ChuteError):
     exit_code = 3
 
 
+class RunError(EngineError):
+    """A run folder (its manifest, dumps or tables) is damaged, incomplete or not a run.
+
+    Exit status 3 like an engine failure: the folder is what a run left behind, and
+    the remedy is the same (run it again, or analyse the right folder).
+
+    Parameters
+    ----------
+    file : the offending file (or folder)
+    message : what was found and what was expected
+    line : 1-based line number inside ``file``, when one applies
+    """
+
+    def __init__(self, file: str | Path, message: str, line: int | None = None):
+        self.file = str(file)
+        self.line = line
+        self.message = message
+        super().__init__(str(self))
+
+    def __str__(self) -> str:
+        where = f"{self.file}:{self.line}" if self.line is not None else self.file
+        return f"{where}: {self.message}"
+
+
 class OutputExistsError(ChuteError):
     """The output folder already holds results that a command would replace."""
 

@@ -38,9 +38,9 @@ import pandas as pd
 
 from chutecli.analysis.binning import bin_speeds
 from chutecli.dem.coarse_graining import analysis_lengths
-from chutecli.dem.dumps import DumpFrame, read_series
-from chutecli.dem.engine import read_manifest
-from chutecli.errors import EngineError
+from chutecli.dem.dumps import DumpError, DumpFrame, read_series
+from chutecli.dem.manifest import RunManifest, read_manifest
+from chutecli.errors import EngineError, RunError
 from chutecli.geometry.arcs import arc_theta
 from chutecli.tables import Envelope, VelocityTable
 
@@ -52,12 +52,14 @@ SMOOTHING_S = 0.1
 ENVELOPE_PERCENTILES = (1.0, 99.0)
 #: A run whose lost mass exceeds this share of the inserted mass is flagged.
 LOST_TOLERANCE = 0.01
+#: Dump columns the reduction reads.
+REQUIRED_COLUMNS = ("id", "x", "y", "z", "vx", "vz", "mass")
 
 
 @dataclass
 class DemResult:
     directory: Path
-    manifest: dict
+    manifest: RunManifest
     times_s: np.ndarray
     flow_kgs: np.ndarray
     steady_from_s: float
@@ -81,14 +83,15 @@ class DemResult:
 
     def summary(self) -> dict:
         out = {
-            "case": self.manifest.get("case_name"),
+            "case": self.manifest.case_name,
+            "run_id": self.manifest.run_id,
             "steady_window_s": [self.steady_from_s, self.steady_to_s],
             "frames_used": self.n_frames_used,
             "plateau_flow_kgs": float(np.nanmean(self.flow_kgs[(self.times_s >= self.steady_from_s)])) if self.flow_kgs.size else None,
-            "feed_rate_kgs": self.manifest.get("mass_flow_kgs"),
+            "feed_rate_kgs": self.manifest.mass_flow_kgs,
             "mass_balance": self.mass_balance,
-            "wall_time_s": self.manifest.get("wall_time_s"),
-            "timestep_s": self.manifest.get("timestep_s"),
+            "wall_time_s": self.manifest.wall_time_s,
+            "timestep_s": self.manifest.timestep_s,
             "zones": {},
             "warnings": self.warnings,
         }
@@ -188,23 +191,26 @@ def reduce_run(directory: str | Path, *, steady_from_s: Optional[float] = None,
         (benchmarks/structural_uncertainty.py).
     """
     directory = Path(directory)
-    manifest = read_manifest(directory)
-    dt = float(manifest["timestep_s"])
-    d_parcel = float(max(manifest["particle_diameters_m"]))
+    manifest = read_manifest(directory, kind="transfer")
+    if manifest.status == "failed":
+        raise RunError(directory / "run.json", f"the run failed ({manifest.failure}): nothing to analyse")
+    dt = manifest.timestep_s
+    d_parcel = float(max(manifest.particle_diameters_m))
     # runs recorded before coarse-graining have no physical diameters: their parcels are the particles
-    lengths = analysis_lengths(float(max(manifest.get("physical_particle_diameters_m") or [d_parcel])), d_parcel)
+    lengths = analysis_lengths(float(max(manifest.physical_particle_diameters_m or [d_parcel])), d_parcel)
     d = lengths.physical_diameter_m
-    arcs = manifest.get("arcs", {})
+    arcs = {kind: arc.model_dump() for kind, arc in manifest.arcs.items()}
 
     # --- pass 1: flow through each arc's middle (or a level below the pulley), particles
     # crossing it between frames; steady once every one of them has levelled off
     sections = list(arcs) or ["level"]
-    z_level = -0.3 - manifest["belt_radius_m"]
+    z_level = -0.3 - manifest.belt_radius_m
     time_list: list[float] = []
     flow_lists: dict[str, list[float]] = {name: [] for name in sections}
     previous: Optional[DumpFrame] = None
     last_mass = 0.0
     for frame in read_series(directory / "dumps"):
+        _check_frame(frame)
         time_list.append(frame.timestep * dt)
         crossed = (_arc_flows(previous, frame, arcs, sections, z_level) if previous is not None
                    else dict.fromkeys(sections, 0.0))
@@ -216,7 +222,8 @@ def reduce_run(directory: str | Path, *, steady_from_s: Optional[float] = None,
     del previous
     times = np.array(time_list)
     if times.size < (4 if steady_from_s is None else 1):
-        raise EngineError(f"{directory}: {times.size} dump frames; a run needs several to be analysed")
+        raise RunError(directory / "dumps", f"{times.size} dump frame(s); a run needs "
+                       f"{'4 or more' if steady_from_s is None else 'one or more'} to be analysed")
     flows = {name: np.array(v) for name, v in flow_lists.items()}
     flow_zone = sections[0]
     warnings: list[str] = []
@@ -231,7 +238,7 @@ def reduce_run(directory: str | Path, *, steady_from_s: Optional[float] = None,
                                   "run longer (dem.duration_s) or check the geometry") from None
             t0 = max(t0, start)
         flow, plateau = flows[flow_zone], plateaus[flow_zone]
-        feed = manifest.get("mass_flow_kgs")
+        feed = manifest.mass_flow_kgs
         if feed and abs(plateau - feed) > 0.1 * feed:
             warnings.append(f"steady flow through the {flow_zone} is {plateau:.3f} kg/s against a feed of {feed:.3f} kg/s")
     else:
@@ -240,7 +247,7 @@ def reduce_run(directory: str | Path, *, steady_from_s: Optional[float] = None,
                               f"(the last is at {times[-1]:g} s)")
         t0, t1, flow = float(steady_from_s), float(times[-1]), flows[flow_zone]
         warnings.append(f"steady window given from {t0:g} s, not found from the flow")
-        interval = float(manifest.get("dump_every") or 0) * dt
+        interval = float(manifest.dump_every) * dt
         if interval > 0 and times[0] > 1.5 * interval:
             # Who has touched a surface is known only from the frames seen: without the
             # run's start, strays that left the hood earlier pass for free stream.
@@ -255,8 +262,8 @@ def reduce_run(directory: str | Path, *, steady_from_s: Optional[float] = None,
     touched = np.array([], dtype=float)  # ids that have met a surface, sorted
     first_contact_x: list = []
     env_x, env_z, env_id, env_t = [], [], [], []
-    beta = math.radians(manifest["inclination_deg"])
-    x_tangent = -manifest["belt_radius_m"] * math.sin(beta)
+    beta = math.radians(manifest.inclination_deg)
+    x_tangent = -manifest.belt_radius_m * math.sin(beta)
     used = 0
     # --- pass 2: liner layers and the free stream, one frame at a time
     for f in read_series(directory / "dumps"):
@@ -281,8 +288,8 @@ def reduce_run(directory: str | Path, *, steady_from_s: Optional[float] = None,
         if t >= t0:
             used += 1
             free = (f["x"] > x_tangent + d) & ~was_touched
-            if manifest.get("receiving_surface_z_m") is not None:
-                free &= f["z"] > manifest["receiving_surface_z_m"] + lengths.near_m
+            if manifest.receiving_surface_z_m is not None:
+                free &= f["z"] > manifest.receiving_surface_z_m + lengths.near_m
             env_x.append(f["x"][free])
             env_z.append(f["z"][free])
             env_id.append(ids[free])
@@ -311,8 +318,8 @@ def reduce_run(directory: str | Path, *, steady_from_s: Optional[float] = None,
     free_points = pd.DataFrame({"id": eid, "t_s": et, "x_m": ex, "z_m": ez})
 
     in_domain = last_mass
-    inserted = float(manifest.get("inserted_kg") or 0.0)
-    delivered = float(manifest.get("delivered_kg") or 0.0)
+    inserted = float(manifest.inserted_kg or 0.0)
+    delivered = float(manifest.delivered_kg or 0.0)
     lost = inserted - in_domain - delivered
     balance = {"inserted_kg": inserted, "in_domain_kg": in_domain, "delivered_kg": delivered, "lost_kg": lost,
                "lost_share": lost / inserted if inserted > 0 else None}
@@ -321,6 +328,15 @@ def reduce_run(directory: str | Path, *, steady_from_s: Optional[float] = None,
                         "outside the sink: particles lost")
     return DemResult(directory, manifest, times, flow, t0, t1, tables, envelope, balance, used, warnings,
                      layer_samples=layer_samples, free_points=free_points)
+
+
+def _check_frame(frame: DumpFrame) -> None:
+    """A frame the reduction can use: its columns present, each particle once."""
+    for name in REQUIRED_COLUMNS:
+        frame[name]  # a DumpError naming the file, the header line and the columns it has
+    ids = frame["id"]
+    if ids.size and np.unique(ids).size != ids.size:
+        raise DumpError(frame.source, f"frame at step {frame.timestep} lists a particle id twice", frame.header_line)
 
 
 def _ints(parts: list) -> np.ndarray:

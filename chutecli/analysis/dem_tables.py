@@ -10,16 +10,22 @@ report's sketch.
 from __future__ import annotations
 
 import json
+import logging
 import re
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Optional
+from typing import TYPE_CHECKING, Optional
 
 import numpy as np
 import pandas as pd
 
-from chutecli.errors import CaseError
+from chutecli.errors import CaseError, RunError
 from chutecli.tables import Envelope, VelocityTable
+
+if TYPE_CHECKING:
+    from chutecli.dem.manifest import RunManifest
+
+log = logging.getLogger("chutecli")
 
 REQUIRED = ("dem_velocity.csv", "dem_trajectory.csv", "summary.json", "run.json")
 
@@ -30,7 +36,7 @@ class DemTables:
     tables: dict[str, VelocityTable]
     envelope: Optional[Envelope]
     summary: dict
-    manifest: dict = field(default_factory=dict)
+    manifest: Optional["RunManifest"] = None
 
     @property
     def label(self) -> str:
@@ -49,13 +55,31 @@ def _read_csv(path: Path, columns: tuple[str, ...]) -> pd.DataFrame:
 
 
 def read_dem_results(directory: str | Path) -> DemTables:
-    """The tables of a DEM result directory; a one-line :class:`CaseError` if it is not one."""
+    """The tables of a DEM result directory, checked to be the tables of its manifest's run.
+
+    Raises
+    ------
+    CaseError
+        The folder is missing or lacks one of the tables (exit status 2: a wrong --dem).
+    RunError
+        Its manifest is damaged, its run failed, or a table is not its run's own
+        (another run's, or changed since; see :func:`chutecli.dem.manifest.check_tables`).
+    """
+    from chutecli.dem.manifest import read_manifest, check_tables
+    from chutecli.report.outputs import DEM_TABLES
+
     d = Path(directory)
     if not d.is_dir():
         raise CaseError(d, "", "DEM result directory not found")
     missing = [n for n in REQUIRED if not (d / n).is_file()]
     if missing:
         raise CaseError(d, "", f"not a DEM result: missing {', '.join(missing)} (run 'chute dem run' or 'chute dem analyse')")
+    manifest = read_manifest(d, kind="transfer")
+    if manifest.status == "failed":
+        raise RunError(d / "run.json", f"the run failed ({manifest.failure}): it has no results")
+    note = check_tables(d, manifest, DEM_TABLES)
+    if note:
+        log.warning(note)
     vel = _read_csv(d / "dem_velocity.csv", ("zone", "theta_deg", "v_avg_mps", "v_min_mps", "v_max_mps", "v_std_mps", "n"))
     tables = {}
     for zone, g in vel.groupby("zone", sort=False):
@@ -71,9 +95,10 @@ def read_dem_results(directory: str | Path) -> DemTables:
                             env_frame.z_upper_m.to_numpy(float), source=str(d))
     try:
         summary = json.loads((d / "summary.json").read_text())
-        manifest = json.loads((d / "run.json").read_text())
     except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise CaseError(d, "", f"summary.json or run.json is not JSON ({exc})") from None
+        raise RunError(d / "summary.json", f"not JSON ({exc})") from None
+    if not isinstance(summary, dict):
+        raise RunError(d / "summary.json", f"expected a JSON object, got {type(summary).__name__}")
     return DemTables(d, tables, envelope, summary, manifest)
 
 

@@ -248,7 +248,7 @@ def synthesize(result, rng: np.random.Generator, settings: SamplingSettings = Sa
     rng : the only source of randomness; seed it to fix the recordings
     settings : the sampling
     """
-    arcs = result.manifest.get("arcs", {})
+    arcs = {kind: arc.model_dump() for kind, arc in result.manifest.arcs.items()}
     source = f"synthetic, from {result.directory}"
     tables, readings = {}, {}
     for zone in ("hood", "spoon"):  # a fixed order: the draws, hence the seed's meaning, do not depend on dict order

@@ -45,15 +45,11 @@ from chutecli.dem.deck import (
     environment,
     material_context,
 )
-from chutecli.dem.engine import (
-    EngineProfile,
-    Progress,
-    prepare_directory,
-    run_and_record,
-    write_manifest,
-)
+from chutecli.dem.engine import EngineProfile, Progress, run_and_record, run_folder
+from chutecli.dem.manifest import SCHEMA, RunManifest, new_run_id, write_manifest
 from chutecli.dem.timestep import MAX_RAYLEIGH_FRACTION, plan_timestep
 from chutecli.errors import CaseError
+from chutecli.io import write_text
 from chutecli.geometry.mesh import TriMesh, facets_for_arc, orient_facets, ruled_strip, write_stl_ascii, write_vtk
 from chutecli.spec.model import Case
 
@@ -410,18 +406,20 @@ class BenchTemplate:
     test: str
     n_procs: int = 1
 
-    def write_inputs(self, directory: Path) -> dict:
+    def write_inputs(self, directory: Path) -> RunManifest:
         text, meshes, ctx = render_bench_deck(self.case, self.test, n_procs=self.n_procs)
         (directory / "meshes").mkdir(parents=True, exist_ok=True)
         (directory / "dumps").mkdir(exist_ok=True)
         for name, mesh in meshes.items():
             write_stl_ascii(mesh, directory / "meshes" / f"{name}.stl")
         write_vtk(meshes, directory / "geometry.vtk")
-        (directory / BENCH_DECK).write_text(text)
+        write_text(directory / BENCH_DECK, text)
         if self.case.source and Path(self.case.source).is_file():
             shutil.copyfile(self.case.source, directory / "case.yaml")
         geom: BenchGeometry = ctx["_geometry"]
-        manifest = {
+        manifest = RunManifest.model_validate({
+            "schema": SCHEMA,
+            "run_id": new_run_id(),
             "kind": "bench",
             "test": self.test,
             "case_name": self.case.name,
@@ -453,16 +451,17 @@ class BenchTemplate:
             },
             "box_lo": list(ctx["box_lo"]),
             "box_hi": list(ctx["box_hi"]),
-        }
+        })
         write_manifest(directory, manifest)
         return manifest
 
 
 def run_bench(case: Case, test: str, out: Path, profile: EngineProfile, *, overwrite: bool = False,
-              on_progress: Optional[Callable[[Progress], None]] = None) -> dict:
-    """Write a bench test's inputs into ``out``, run the engine, fail in one line keeping the logs."""
+              on_progress: Optional[Callable[[Progress], None]] = None) -> RunManifest:
+    """Write a bench test's inputs beside ``out``, run the engine, swap the run in on success;
+    fail in one line keeping the logs (:func:`chutecli.dem.engine.run_folder`)."""
     render_bench_deck(case, test, n_procs=profile.n_procs)  # a bad case fails before the folder is touched
-    prepare_directory(out, overwrite=overwrite)
-    (out / BENCH_DECK).unlink(missing_ok=True)
-    manifest = BenchTemplate(case, test, profile.n_procs).write_inputs(out)
-    return run_and_record(profile, out, BENCH_DECK, manifest, manifest["duration_s"], "bench run", on_progress)
+    with run_folder(out, overwrite=overwrite) as directory:
+        manifest = BenchTemplate(case, test, profile.n_procs).write_inputs(directory)
+        manifest = run_and_record(profile, directory, manifest, "bench run", on_progress)
+    return manifest

@@ -30,7 +30,6 @@ out, do not set it.
 
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -41,7 +40,7 @@ import pandas as pd
 
 from chutecli.dem.dumps import dump_files, iter_frames
 from chutecli.dem.engine import read_manifest
-from chutecli.errors import EngineError
+from chutecli.errors import EngineError, RunError
 
 #: Coverage (projected particle area over annulus area) at the heap's edge.  A single
 #: layer of touching spheres covers 0.6-0.9 of the belt; strays a few per cent.
@@ -245,16 +244,16 @@ def _frame_time(step: int, dt: float) -> float:
 def measure_run(directory: str | Path) -> BenchMeasurement:
     """Measure a bench run from its manifest and dumps (see the module docstring)."""
     directory = Path(directory)
-    manifest = read_manifest(directory)
-    if manifest.get("kind") != "bench":
-        raise EngineError(f"{directory}: not a chute bench run (run.json has no 'kind: bench')")
-    test = manifest["test"]
-    dt = float(manifest["timestep_s"])
-    start = float(manifest["motion_start_s"])
-    d = max(manifest["particle_diameters_m"])
-    outlet = manifest.get("outlet_z_m")
-    top_r = manifest.get("top_radius_m")
-    cxy = tuple(manifest.get("centre_xy_m", (0.0, 0.0)))
+    manifest = read_manifest(directory, kind="bench")
+    if manifest.test is None or manifest.motion_start_s is None or manifest.fill_mass_target_kg is None:
+        raise RunError(directory / "run.json", "a bench run needs test, motion_start_s and fill_mass_target_kg")
+    test = manifest.test
+    dt = manifest.timestep_s
+    start = float(manifest.motion_start_s)
+    d = max(manifest.particle_diameters_m)
+    outlet = manifest.outlet_z_m
+    top_r = manifest.top_radius_m
+    cxy = tuple(manifest.centre_xy_m)
     files = dump_files(directory / "dumps")
     if not files:
         raise EngineError(f"{directory}: no dumps to measure")
@@ -267,7 +266,7 @@ def measure_run(directory: str | Path) -> BenchMeasurement:
                 continue
             x, y, z, r, m = frame["x"], frame["y"], frame["z"], frame["radius"], frame["mass"]
             speed = np.sqrt(frame["vx"] ** 2 + frame["vy"] ** 2 + frame["vz"] ** 2)
-            state = heap_state(x, y, z, r, m, time_s=t, centre_xy_m=cxy, surface_z_m=manifest.get("surface_z_m", 0.0),
+            state = heap_state(x, y, z, r, m, time_s=t, centre_xy_m=cxy, surface_z_m=manifest.surface_z_m,
                                bin_m=d, below_z_m=outlet, speed_mps=speed)
             row = {"time_s": t, "diameter_m": state.diameter_m, "height_m": state.height_m,
                    "mass_in_heap_kg": state.mass_in_heap_kg, "mass_total_kg": state.mass_total_kg,
@@ -296,7 +295,7 @@ def measure_run(directory: str | Path) -> BenchMeasurement:
         q["discharge_time_s"] = discharge_time(t, series["mass_in_hopper_kg"].to_numpy(), start)
         if math.isnan(q["discharge_time_s"]):
             flags.append(f"the hopper did not discharge {100 * DISCHARGED_SHARE:g} % of its fill within the run")
-    target = float(manifest["fill_mass_target_kg"])
+    target = float(manifest.fill_mass_target_kg)
     if abs(fill_mass - target) > 0.05 * target:
         flags.append(f"filled {fill_mass:.4g} kg against the {target:.4g} kg of the vessel at bulk density")
     lost = float(fill_mass - series["mass_total_kg"].iloc[-1])
@@ -310,33 +309,15 @@ def measure_run(directory: str | Path) -> BenchMeasurement:
                         "spread out as single rolling particles; the heap's diameter, height and time describe no heap "
                         "and should not be interpolated (bracket where a heap forms)")
     return BenchMeasurement(test, str(directory), q, fill_mass, target, final, at_rest, lost, flags, series,
-                            manifest.get("wall_time_s"))
+                            manifest.wall_time_s)
 
 
 def write_measurement(result: BenchMeasurement, directory: Optional[Path] = None) -> list[Path]:
     """``bench.json`` (quantities, flags) and ``heap_series.csv`` (the heap in every dump)."""
+    from chutecli.io import write_csv, write_json
+
     directory = Path(directory or result.directory)
-    files = []
-    path = directory / "bench.json"
-    path.write_text(json.dumps(_json_safe(result.as_dict()), indent=2) + "\n")
-    files.append(path)
+    files = [write_json(directory / "bench.json", result.as_dict(), stamp=False)]
     if result.series is not None:
-        path = directory / "heap_series.csv"
-        result.series.to_csv(path, index=False, float_format="%.6g")
-        files.append(path)
+        files.append(write_csv(directory / "heap_series.csv", result.series))
     return files
-
-
-def _json_safe(value):
-    if isinstance(value, dict):
-        return {str(k): _json_safe(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_json_safe(v) for v in value]
-    if isinstance(value, (float, np.floating)):
-        v = float(value)
-        return v if math.isfinite(v) else None
-    if isinstance(value, np.integer):
-        return int(value)
-    if isinstance(value, np.bool_):
-        return bool(value)
-    return value

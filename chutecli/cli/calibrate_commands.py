@@ -158,7 +158,7 @@ def bench(test: str, case: Path, out: Path, assignments: tuple[str, ...], measur
     manifest = run_bench(loaded, test, out, profile, overwrite=overwrite)
     result = measure_run(out)
     write_measurement(result)
-    click.echo(f"{test} run finished in {manifest['wall_time_s']:.1f} s wall time; filled {result.fill_mass_kg:.4g} kg")
+    click.echo(f"{test} run finished in {manifest.wall_time_s:.1f} s wall time; filled {result.fill_mass_kg:.4g} kg")
     for k, v in result.quantities.items():
         click.echo(f"  {k}: {v:.4g}")
     for f in result.flags:

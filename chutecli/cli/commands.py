@@ -124,7 +124,7 @@ def dem_render(case: Path, out: Path, n_procs: int, overwrite: bool) -> None:
     from chutecli.spec.loader import load_case
 
     manifest = render_inputs(load_case(case), out, n_procs=n_procs, overwrite=overwrite)
-    click.echo(f"deck {out / manifest['deck']}: {manifest['n_steps']} steps of {manifest['timestep_s']:.3g} s; "
+    click.echo(f"deck {out / manifest.deck}: {manifest.n_steps} steps of {manifest.timestep_s:.3g} s; "
                f"meshes in {out / 'meshes'}; geometry {out / 'geometry.vtk'}")
 
 
@@ -158,28 +158,33 @@ def dem_run(case: Path, out: Path, n_procs: int, hostfile: Path | None, engine: 
     finally:
         if sys.stderr.isatty():
             click.echo("", err=True)
-    click.echo(f"run finished in {manifest['wall_time_s']:.1f} s wall time ({manifest['final_atoms']} particles in the domain)")
+    click.echo(f"run finished in {manifest.wall_time_s:.1f} s wall time ({manifest.final_atoms} particles in the domain)")
     if analyse:
         _analyse(out)
 
 
 @dem.command("analyse")
 @click.argument("directory", type=click.Path(file_okay=False, exists=True, path_type=Path))
+@click.option("--steady-from", "steady_from_s", type=click.FloatRange(0), default=None,
+              help="Start of the steady window [s] (default: found from the flow through each arc).")
 @domain_errors
-def dem_analyse(directory: Path) -> None:
+def dem_analyse(directory: Path, steady_from_s: float | None) -> None:
     """Reduce a run's dumps: velocity by angle, trajectory envelope, mass balance.
 
     Writes DIRECTORY/dem_velocity.csv, dem_trajectory.csv, summary.json and
-    particles/*.vtk (steady-state frames that ParaView opens).
+    particles/*.vtk (steady-state frames that ParaView opens), and records them in
+    DIRECTORY/run.json as this run's tables. A damaged run folder (dumps cut short,
+    columns missing, run.json unreadable) is one line naming the file and the line,
+    exit status 3.
     """
-    _analyse(directory)
+    _analyse(directory, steady_from_s)
 
 
-def _analyse(directory: Path) -> None:
+def _analyse(directory: Path, steady_from_s: float | None = None) -> None:
     from chutecli.analysis.dem_reduce import reduce_run
     from chutecli.report.outputs import write_dem_outputs
 
-    result = reduce_run(directory)
+    result = reduce_run(directory, steady_from_s=steady_from_s)
     write_dem_outputs(result)
     s = result.summary()
     click.echo(f"steady from {result.steady_from_s:.2f} s to {result.steady_to_s:.2f} s ({result.n_frames_used} frames)")

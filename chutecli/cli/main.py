@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import functools
 import logging
+import os
+import sys
 from pathlib import Path
 
 import click
@@ -20,16 +22,54 @@ from chutecli.errors import ChuteError
 log = logging.getLogger("chutecli")
 
 
+#: Exit statuses of every command (documented in ``chute --help`` and docs/hardening-runs.md).
+EXIT_STATUSES = {
+    0: "success",
+    1: "internal error (a bug): one line, the traceback in a log file it names",
+    2: "bad input: a case, recordings or option value, or an output folder refused; nothing written",
+    3: "engine or run failure: LIGGGHTS missing or failed, a run folder damaged; logs kept",
+}
+ERROR_LOG = "chute-error.log"
+
+
 class ChuteClickException(click.ClickException):
     """A domain error shown as one line, with the error's own exit status."""
 
-    def __init__(self, error: ChuteError):
+    def __init__(self, error: ChuteError | str, exit_code: int | None = None):
         super().__init__(str(error))
-        self.exit_code = error.exit_code
+        self.exit_code = exit_code if exit_code is not None else error.exit_code
+
+
+def _one_line(text: str) -> str:
+    return " ".join(str(text).split())
+
+
+def internal_error(exc: BaseException, folder: Path | None) -> ChuteClickException:
+    """The one line shown for an unexpected exception; its traceback goes to a log file
+    (``folder/chute-error.log`` when the command has an existing folder, else a temp file)."""
+    import tempfile
+    import traceback
+
+    text = "".join(traceback.format_exception(type(exc), exc, exc.__traceback__))
+    path = None
+    if folder is not None and Path(folder).is_dir() and os.access(folder, os.W_OK):
+        path = Path(folder) / ERROR_LOG
+    try:
+        if path is None:
+            fd, name = tempfile.mkstemp(prefix="chute-error-", suffix=".log")
+            os.close(fd)
+            path = Path(name)
+        path.write_text(f"chute {__version__}\n{' '.join(sys.argv)}\n\n{text}", encoding="utf-8")
+        where = str(path)
+    except OSError:
+        where = "nowhere (the log could not be written)"
+    message = _one_line(f"{type(exc).__name__}: {exc}")[:300]
+    return ChuteClickException(f"internal error: {message}; details in {where}", exit_code=1)
 
 
 def domain_errors(func):
-    """Turn :class:`ChuteError` raised inside a command into a click error."""
+    """Turn every error raised inside a command into one line and its exit status:
+    :class:`ChuteError` its own status (2 or 3), anything unexpected an internal error (1)."""
 
     @functools.wraps(func)
     def wrapper(*args, **kwargs):
@@ -37,8 +77,27 @@ def domain_errors(func):
             return func(*args, **kwargs)
         except ChuteError as exc:
             raise ChuteClickException(exc) from None
+        except (click.exceptions.ClickException, click.exceptions.Exit, click.exceptions.Abort, KeyboardInterrupt):
+            raise
+        except Exception as exc:  # noqa: BLE001 - the last line of defence: never a raw traceback
+            folder = kwargs.get("out") or kwargs.get("directory")
+            raise internal_error(exc, Path(folder) if folder else None) from None
 
     return wrapper
+
+
+class ChuteGroup(click.Group):
+    """The root group: an error outside any command (an option's callback) is one line too."""
+
+    def invoke(self, ctx):
+        try:
+            return super().invoke(ctx)
+        except ChuteError as exc:
+            raise ChuteClickException(exc) from None
+        except (click.exceptions.ClickException, click.exceptions.Exit, click.exceptions.Abort, KeyboardInterrupt):
+            raise
+        except Exception as exc:  # noqa: BLE001
+            raise internal_error(exc, None) from None
 
 
 # Shared options, defined once so that every command spells them alike.
@@ -77,7 +136,8 @@ def _configure_logging(verbose: int, quiet: int) -> None:
     log.setLevel(max(level, logging.DEBUG))
 
 
-@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+@click.group(cls=ChuteGroup, context_settings={"help_option_names": ["-h", "--help"]},
+             epilog="Exit status: " + "; ".join(f"{code} {what}" for code, what in EXIT_STATUSES.items()) + ".")
 @click.version_option(__version__, prog_name="chute")
 @click.option("-v", "--verbose", count=True, help="More messages (repeat for debug output).")
 @click.option("-q", "--quiet", count=True, help="Fewer messages (errors only with -q).")

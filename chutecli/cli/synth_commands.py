@@ -113,8 +113,8 @@ def _reused_truth(dem_from: Path, case, effect: Optional[tuple[str, float]]) -> 
         manifest = read_manifest(dem_from)
     except EngineError as exc:
         raise OptionError("--dem-from", str(exc)) from None
-    if manifest.get("case_name") != case.name:
-        raise OptionError("--dem-from", f"{dem_from} is a run of case {manifest.get('case_name')!r}, "
+    if manifest.case_name != case.name:
+        raise OptionError("--dem-from", f"{dem_from} is a run of case {manifest.case_name!r}, "
                           f"not of {case.name!r}")
     marker = dem_from / DEM_MARKER
     if marker.is_file():
@@ -228,7 +228,7 @@ def synth(case: Path, out: Path, effect: Optional[str], seed: int, n_procs: int,
         manifest = run_dem(run_case, dem_dir, profile, on_progress=progress_printer())
         if sys.stderr.isatty():
             click.echo("", err=True)
-        wall = manifest["wall_time_s"]
+        wall = manifest.wall_time_s
         # run_dem copies the case *file* (the original); the run's own case is the changed one
         write_case(run_case, dem_dir / "case.yaml", header="SEALED: the case this DEM run simulated (effect and seed "
                    "included). chute diagnose must never read it.")

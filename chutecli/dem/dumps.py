@@ -21,6 +21,7 @@ bottleneck of an analysis (``make bench`` measures it).
 from __future__ import annotations
 
 import io
+import math
 import re
 import warnings
 from dataclasses import dataclass
@@ -30,11 +31,14 @@ from typing import Iterator
 import numpy as np
 import pandas as pd
 
+from chutecli.errors import RunError
+
 _FRAME = re.compile(rb"ITEM: TIMESTEP\s*\n")
+_DUMP_NAME = re.compile(r"^particles_(\d+)\.dump$")
 
 
-class DumpError(ValueError):
-    """A dump file that does not follow the ``dump custom`` layout."""
+class DumpError(RunError, ValueError):
+    """A dump file that does not follow the ``dump custom`` layout (file and line in the message)."""
 
 
 @dataclass(frozen=True)
@@ -46,6 +50,8 @@ class DumpFrame:
     box_hi: tuple[float, float, float]
     columns: dict[str, np.ndarray]
     source: str = ""
+    #: Line of the frame's ``ITEM: ATOMS`` header in ``source`` (1-based; None if unknown).
+    header_line: int | None = None
 
     @property
     def n_atoms(self) -> int:
@@ -56,7 +62,8 @@ class DumpFrame:
         try:
             return self.columns[name]
         except KeyError:
-            raise DumpError(f"{self.source}: dump has no column {name!r} (columns: {', '.join(self.columns)})") from None
+            raise DumpError(self.source, f"dump has no column {name!r} (columns: {', '.join(self.columns)})",
+                            self.header_line) from None
 
 
 def _parse_block(body: bytes, n_rows: int, n_cols: int) -> np.ndarray | None:
@@ -76,37 +83,74 @@ def _parse_block(body: bytes, n_rows: int, n_cols: int) -> np.ndarray | None:
         pass
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", DeprecationWarning)
-        flat = np.fromstring(body, dtype=float, sep=" ")
+        try:
+            flat = np.fromstring(body, dtype=float, sep=" ")
+        except ValueError:  # bytes that are no numbers at all
+            return None
     if flat.size != n_rows * n_cols:
         return None
     return flat.reshape(n_rows, n_cols)
 
 
-def _parse_frame(chunk: bytes, source: str) -> DumpFrame:
+def _bad_row(body: bytes, n_rows: int, n_cols: int, first_line: int) -> tuple[int, str]:
+    """Where and why a numeric block is not ``n_rows`` rows of ``n_cols`` numbers (the slow path,
+    taken only for a damaged frame)."""
+    rows = body.split(b"\n")
+    while rows and not rows[-1].strip():
+        rows.pop()
+    for i, row in enumerate(rows):
+        fields = row.split()
+        if len(fields) != n_cols:
+            cut = " (the file ends mid-line)" if i == len(rows) - 1 else ""
+            return first_line + i, f"expected {n_cols} numbers, found {len(fields)}{cut}"
+        try:
+            values = [float(f) for f in fields]
+        except ValueError:
+            return first_line + i, f"expected {n_cols} numbers, found {row[:60].decode(errors='replace')!r}"
+        if not all(math.isfinite(v) for v in values):
+            return first_line + i, "a value is not finite (nan or inf)"
+    return first_line, f"the frame holds {len(rows)} atom rows, its header says {n_rows} (ITEM: NUMBER OF ATOMS)"
+
+
+def _parse_frame(chunk: bytes, source: str, line: int) -> DumpFrame:
+    """One frame; ``line`` is the line of its ``ITEM: TIMESTEP`` in ``source``."""
     lines = chunk.split(b"\n", 9)
-    try:
-        timestep = int(lines[0])
-        if not lines[1].startswith(b"ITEM: NUMBER OF ATOMS"):
-            raise DumpError(f"{source}: expected 'ITEM: NUMBER OF ATOMS' after the time step")
-        n = int(lines[2])
-        if not lines[3].startswith(b"ITEM: BOX BOUNDS"):
-            raise DumpError(f"{source}: expected 'ITEM: BOX BOUNDS'")
-        bounds = [tuple(float(v) for v in lines[4 + i].split()[:2]) for i in range(3)]
-        header = lines[7]
-    except (IndexError, ValueError) as exc:
-        raise DumpError(f"{source}: malformed frame header ({exc})") from None
-    if not header.startswith(b"ITEM: ATOMS"):
-        raise DumpError(f"{source}: expected 'ITEM: ATOMS <columns>' at the end of the header")
-    names = header.decode().split()[2:]
+
+    def field(i: int, what: str, convert):
+        try:
+            return convert(lines[i])
+        except (IndexError, ValueError, UnicodeDecodeError):
+            got = lines[i][:60].decode(errors="replace") if i < len(lines) else "the end of the file"
+            raise DumpError(source, f"expected {what}, found {got!r}", line + 1 + i) from None
+
+    def item(i: int, name: bytes) -> None:
+        if i >= len(lines) or not lines[i].startswith(name):
+            got = lines[i][:60].decode(errors="replace") if i < len(lines) else "the end of the file"
+            raise DumpError(source, f"expected {name.decode()!r}, found {got!r}", line + 1 + i)
+
+    timestep = field(0, "the time step (an integer >= 0)", lambda b: _non_negative(int(b)))
+    item(1, b"ITEM: NUMBER OF ATOMS")
+    n = field(2, "the number of atoms (an integer >= 0)", lambda b: _non_negative(int(b)))
+    item(3, b"ITEM: BOX BOUNDS")
+    bounds = [field(4 + i, "two finite box bounds, low <= high", _bounds) for i in range(3)]
+    item(7, b"ITEM: ATOMS")
+    header_line = line + 8
+    names = field(7, "column names after 'ITEM: ATOMS'", lambda b: b.decode("ascii").split()[2:])
+    if not names:
+        raise DumpError(source, "expected column names after 'ITEM: ATOMS'", header_line)
     if len(set(names)) != len(names):
-        raise DumpError(f"{source}: repeated column names in {names}")
-    body = lines[8] + (b"\n" + lines[9] if len(lines) > 9 else b"")
+        raise DumpError(source, f"repeated column names in {names}", header_line)
+    body = lines[8] + (b"\n" + lines[9] if len(lines) > 9 else b"") if len(lines) > 8 else b""
     if n == 0:
+        if body.strip():
+            raise DumpError(source, "the header says 0 atoms but atom rows follow", header_line + 1)
         values = np.empty((0, len(names)))
     else:
         values = _parse_block(body, n, len(names))
-        if values is None:
-            raise DumpError(f"{source}: frame at step {timestep} does not hold {n} rows of {len(names)} numbers")
+        if values is None or not np.isfinite(values).all():
+            bad_line, why = _bad_row(body, n, len(names), header_line + 1)
+            raise DumpError(source, f"frame at step {timestep} does not hold {n} rows of {len(names)} numbers: {why}",
+                            bad_line)
     cols = {name: np.ascontiguousarray(values[:, i]) for i, name in enumerate(names)}
     return DumpFrame(
         timestep,
@@ -114,19 +158,49 @@ def _parse_frame(chunk: bytes, source: str) -> DumpFrame:
         (bounds[0][1], bounds[1][1], bounds[2][1]),
         cols,
         source,
+        header_line,
     )
 
 
+def _non_negative(value: int) -> int:
+    if value < 0:
+        raise ValueError(value)
+    return value
+
+
+def _bounds(text: bytes) -> tuple[float, float]:
+    lo, hi = (float(v) for v in text.split()[:2])
+    if not (math.isfinite(lo) and math.isfinite(hi) and lo <= hi):
+        raise ValueError(text)
+    return lo, hi
+
+
 def iter_frames(path: str | Path) -> Iterator[DumpFrame]:
-    """Every frame of one dump file, in file order."""
+    """Every frame of one dump file, in file order.
+
+    Raises
+    ------
+    DumpError
+        The file cannot be read, or is not a ``dump custom`` text file; the message
+        names the file and the line.
+    """
     path = Path(path)
-    data = path.read_bytes()
-    starts = [m.end() for m in _FRAME.finditer(data)]
-    if not starts:
-        raise DumpError(f"{path}: not a LIGGGHTS dump (no 'ITEM: TIMESTEP')")
-    ends = [m.start() for m in _FRAME.finditer(data)][1:] + [len(data)]
-    for s, e in zip(starts, ends):
-        yield _parse_frame(data[s:e].rstrip(b"\n"), str(path))
+    try:
+        data = path.read_bytes()
+    except OSError as exc:
+        raise DumpError(path, f"cannot read the dump ({exc.strerror or exc})") from None
+    matches = list(_FRAME.finditer(data))
+    if not matches:
+        what = "the file is empty" if not data.strip() else "no 'ITEM: TIMESTEP'"
+        raise DumpError(path, f"not a LIGGGHTS dump ({what})", 1)
+    if data[: matches[0].start()].strip():
+        raise DumpError(path, "expected 'ITEM: TIMESTEP' at the start of the dump", 1)
+    line, counted = 1, 0
+    for m, following in zip(matches, matches[1:] + [None]):
+        line += data.count(b"\n", counted, m.start())
+        counted = m.start()
+        end = following.start() if following is not None else len(data)
+        yield _parse_frame(data[m.end():end].rstrip(b"\n"), str(path), line)
 
 
 def read_dump(path: str | Path) -> list[DumpFrame]:
@@ -140,11 +214,51 @@ def dump_step(path: str | Path) -> int:
 
 
 def dump_files(directory: str | Path, pattern: str = "particles_*.dump") -> list[Path]:
-    """Dump files of a run in time-step order (``particles_<step>.dump``)."""
-    return sorted(Path(directory).glob(pattern), key=dump_step)
+    """Dump files of a run in time-step order (``particles_<step>.dump``).
+
+    Files the pattern does not match are not the run's and are left alone; a name the
+    pattern matches must be ``particles_<step>.dump``, a regular file, with a step no
+    other file has.
+
+    Raises
+    ------
+    DumpError
+        The folder is missing or not a folder, or a matched name breaks the rule above.
+    """
+    directory = Path(directory)
+    if not directory.is_dir():
+        raise DumpError(directory, "dump folder not found (a run writes its dumps into dumps/)")
+    files = sorted(directory.glob(pattern), key=lambda p: (dump_step(p), p.name))
+    steps: dict[int, Path] = {}
+    for path in files:
+        if pattern == "particles_*.dump" and not _DUMP_NAME.match(path.name):
+            raise DumpError(path, "stray file in the dump folder: expected the name particles_<step>.dump")
+        if not path.is_file():
+            raise DumpError(path, "expected a dump file, found a folder or special file")
+        step = dump_step(path)
+        if step in steps:
+            raise DumpError(path, f"two dump files for step {step} ({steps[step].name} and {path.name})")
+        steps[step] = path
+    return files
 
 
 def read_series(directory: str | Path, pattern: str = "particles_*.dump") -> Iterator[DumpFrame]:
-    """Every frame of a run's dump series, in time order."""
+    """Every frame of a run's dump series, in time order.
+
+    Raises
+    ------
+    DumpError
+        A file is damaged (see :func:`iter_frames`), its name's step is not its first
+        frame's, or the series' time steps do not increase.
+    """
+    last = -1
     for path in dump_files(directory, pattern):
-        yield from iter_frames(path)
+        for i, frame in enumerate(iter_frames(path)):
+            if i == 0 and frame.timestep != dump_step(path):
+                raise DumpError(path, f"the file name says step {dump_step(path)}, its first frame is step "
+                                      f"{frame.timestep} (renamed or mixed-up dump)", 2)
+            if frame.timestep <= last:
+                raise DumpError(path, f"time step {frame.timestep} does not follow step {last} of the series",
+                                (frame.header_line or 9) - 7)
+            last = frame.timestep
+            yield frame

@@ -9,14 +9,9 @@ from pathlib import Path
 from typing import Callable, Optional
 
 from chutecli.dem.deck import render_deck
-from chutecli.dem.engine import (
-    DECK_NAME,
-    EngineProfile,
-    Progress,
-    prepare_directory,
-    run_and_record,
-    write_manifest,
-)
+from chutecli.dem.engine import DECK_NAME, EngineProfile, Progress, run_and_record, run_folder
+from chutecli.dem.manifest import SCHEMA, ArcRecord, RunManifest, new_run_id, write_manifest
+from chutecli.io import output_folder, write_text
 from chutecli.geometry.mesh import write_stl_ascii, write_vtk
 from chutecli.spec.model import Case
 
@@ -30,63 +25,73 @@ class TransferTemplate:
     case: Case
     n_procs: int = 1
 
-    def write_inputs(self, directory: Path) -> dict:
+    def write_inputs(self, directory: Path) -> RunManifest:
         text, meshes, ctx = render_deck(self.case, n_procs=self.n_procs)
         (directory / "meshes").mkdir(parents=True, exist_ok=True)
         (directory / "dumps").mkdir(exist_ok=True)
         for name, mesh in meshes.items():
             write_stl_ascii(mesh, directory / "meshes" / f"{name}.stl")
         write_vtk({k: v for k, v in meshes.items() if k not in ("insert_face", "sink")}, directory / "geometry.vtk")
-        (directory / DECK_NAME).write_text(text)
+        write_text(directory / DECK_NAME, text)
         if self.case.source and Path(self.case.source).is_file():
             shutil.copyfile(self.case.source, directory / "case.yaml")
         c = self.case
-        arcs = {}
-        for kind in ("hood", "spoon"):
-            arc = getattr(c, kind)
-            if arc is not None:
-                arcs[kind] = {"centre_m": list(arc.centre_m), "radius_m": arc.radius_m, "theta_start_deg": arc.theta_start_deg,
-                              "theta_end_deg": arc.theta_end_deg, "width_m": arc.width_m}
-        manifest = {
-            "case_name": c.name,
-            "case_source": c.source,
-            "deck": DECK_NAME,
-            "n_procs": self.n_procs,
-            "processors": list(ctx["processors"]),
-            "timestep_s": ctx["timestep_s"],
-            "rayleigh_time_s": ctx["rayleigh_time_s"],
-            "timestep_fraction": ctx["timestep_fraction"],
-            "n_steps": ctx["n_steps"],
-            "dump_every": ctx["dump_every"],
-            "duration_s": ctx["duration_s"],
-            "mass_flow_kgs": ctx["mass_flow_kgs"],
-            "particle_diameters_m": sorted({2 * t["radius_m"] for t in ctx["templates"]}),
+        arcs = {kind: ArcRecord(centre_m=tuple(arc.centre_m), radius_m=arc.radius_m, theta_start_deg=arc.theta_start_deg,
+                                theta_end_deg=arc.theta_end_deg, width_m=arc.width_m)
+                for kind in ("hood", "spoon") if (arc := getattr(c, kind)) is not None}
+        manifest = RunManifest(
+            schema_=SCHEMA,
+            run_id=new_run_id(),
+            kind="transfer",
+            case_name=c.name,
+            case_source=c.source,
+            deck=DECK_NAME,
+            n_procs=self.n_procs,
+            processors=list(ctx["processors"]),
+            timestep_s=ctx["timestep_s"],
+            rayleigh_time_s=ctx["rayleigh_time_s"],
+            timestep_fraction=ctx["timestep_fraction"],
+            n_steps=ctx["n_steps"],
+            dump_every=ctx["dump_every"],
+            duration_s=ctx["duration_s"],
+            mass_flow_kgs=ctx["mass_flow_kgs"],
+            particle_diameters_m=sorted({2 * t["radius_m"] for t in ctx["templates"]}),
             # the particles the parcels stand for: the analysis sets its lengths in their size
-            "physical_particle_diameters_m": sorted(float(d) for d in ctx["physical_diameters_m"]),
-            "coarse_graining": ctx["coarse_graining"],
-            "arcs": arcs,
-            "receiving_surface_z_m": c.receiving_conveyor.surface_z_m if c.receiving_conveyor else None,
-            "belt_radius_m": c.feed_conveyor.belt_radius_m,
-            "inclination_deg": c.feed_conveyor.inclination_deg,
-            "box_lo": list(ctx["box_lo"]),
-            "box_hi": list(ctx["box_hi"]),
-        }
+            physical_particle_diameters_m=sorted(float(d) for d in ctx["physical_diameters_m"]),
+            coarse_graining=ctx["coarse_graining"],
+            arcs=arcs,
+            receiving_surface_z_m=c.receiving_conveyor.surface_z_m if c.receiving_conveyor else None,
+            belt_radius_m=c.feed_conveyor.belt_radius_m,
+            inclination_deg=c.feed_conveyor.inclination_deg,
+            box_lo=tuple(ctx["box_lo"]),
+            box_hi=tuple(ctx["box_hi"]),
+        )
         write_manifest(directory, manifest)
         return manifest
 
 
-def render_inputs(case: Case, out: Path, *, n_procs: int = 1, overwrite: bool = False) -> dict:
+def render_inputs(case: Case, out: Path, *, n_procs: int = 1, overwrite: bool = False) -> RunManifest:
     """``chute dem render``: the deck, meshes and geometry.vtk, nothing run."""
-    text, _, _ = render_deck(case, n_procs=n_procs)  # validate (time step, geometry) before touching out
-    prepare_directory(out, overwrite=overwrite)
-    return TransferTemplate(case, n_procs).write_inputs(out)
+    render_deck(case, n_procs=n_procs)  # validate (time step, geometry) before touching out
+    with output_folder(out, overwrite=overwrite) as directory:
+        manifest = TransferTemplate(case, n_procs).write_inputs(directory)
+    return manifest
 
 
 def run_dem(case: Case, out: Path, profile: EngineProfile, *, overwrite: bool = False,
-            on_progress: Optional[Callable[[Progress], None]] = None) -> dict:
-    """Write the inputs, run the engine, and fail in one line (keeping the logs) when it fails."""
+            on_progress: Optional[Callable[[Progress], None]] = None,
+            before_swap: Optional[Callable[[Path, RunManifest], None]] = None) -> RunManifest:
+    """Write the inputs, run the engine, and fail in one line (keeping the logs) when it fails.
+
+    The run is made beside ``out`` and takes its place only when it succeeds
+    (:func:`chutecli.dem.engine.run_folder`); ``before_swap(folder, manifest)`` adds to the
+    finished run (a reduction, a marker) before it is swapped in, so a failure there
+    too leaves ``out`` as it was.
+    """
     render_deck(case, n_procs=profile.n_procs)  # a bad case fails before the folder is touched
-    prepare_directory(out, overwrite=overwrite)
-    manifest = TransferTemplate(case, profile.n_procs).write_inputs(out)
-    return run_and_record(profile, out, DECK_NAME, manifest, case.dem.duration_s, "DEM run", on_progress,
-                          extra=("delivered_kg",))
+    with run_folder(out, overwrite=overwrite) as directory:
+        manifest = TransferTemplate(case, profile.n_procs).write_inputs(directory)
+        manifest = run_and_record(profile, directory, manifest, "DEM run", on_progress)
+        if before_swap is not None:
+            before_swap(directory, manifest)
+    return manifest

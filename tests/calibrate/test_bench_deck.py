@@ -3,6 +3,9 @@ reference files, every value naming its case key, restraint as two populations."
 
 from __future__ import annotations
 
+import json
+from pathlib import Path
+
 import jinja2
 import numpy as np
 import pytest
@@ -83,13 +86,28 @@ def test_hopper_gate_stops_after_its_travel():
     assert "v_mass_hopper" in text.split("thermo_style")[1].splitlines()[0]
 
 
-def test_thermo_line_is_read_by_the_engine_progress():
-    """The engine wrapper's Progress parses the bench thermo layout (9 numbers)."""
+def test_bench_thermo_is_read_by_its_header_names():
+    """The bench deck prints kinetic energy and a mass variable where the transfer deck prints
+    the sink's mass and count: Progress reads the recorded real slump screen log
+    (tests/data/bench_runs/README.md) by the header's names, so ``mass_all`` lands in
+    ``thermo_mass_kg`` and nothing in ``delivered_kg`` (a bench has no sink).  The last
+    thermo mass is the last recorded dump's total mass to the dumps' 6 significant digits
+    (the same deterministic 1-process run; rel 1e-5)."""
+    from chutecli.dem.dumps import read_dump
     from chutecli.dem.engine import Progress
 
-    p = Progress(duration_s=2.0)
-    assert p.feed("   14352     0.47928186     2930           0.15    0.061465813    0.054637197  0.00068673888     0.30460008      103.39332 ")
-    assert p.sim_time_s == pytest.approx(0.47928186) and p.atoms == 2930
+    runs = Path(__file__).resolve().parents[1] / "data" / "bench_runs"
+    manifest = json.loads((runs / "slump" / "run.json").read_text())
+    p = Progress(duration_s=manifest["duration_s"])
+    moved = sum(p.feed(line) for line in (runs / "slump_screen.log").read_text().splitlines(keepends=True))
+    assert moved > 50
+    assert p.thermo_header[-3:] == ["ke", "mass_all", "CPU"]
+    assert p.sim_time_s == pytest.approx(manifest["sim_time_s"], rel=1e-6) and p.atoms == manifest["final_atoms"]
+    assert p.delivered_kg == 0.0 and p.delivered_count == 0
+    (last,) = read_dump(runs / "slump" / "dumps" / "particles_12716.dump")
+    assert p.thermo_mass_kg == pytest.approx(float(last["mass"].sum()), rel=1e-5)
+    assert 0 < p.kinetic_energy_j < 0.01  # the heap has settled: ~1.8 mJ left over 0.156 kg
+    assert p.rayleigh_fraction == pytest.approx(manifest["timestep_fraction"], rel=1e-6)
 
 
 @pytest.mark.parametrize("restraint, types", [(0.0, {1}), (1.0, {1}), (0.63, {1, 2})])

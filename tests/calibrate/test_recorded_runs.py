@@ -34,7 +34,7 @@ def hopper():
 
 def _frames(directory):
     m = read_manifest(directory)
-    return m, [(f.timestep * m["timestep_s"], f) for p in dump_files(directory / "dumps") for f in iter_frames(p)]
+    return m, [(f.timestep * m.timestep_s, f) for p in dump_files(directory / "dumps") for f in iter_frames(p)]
 
 
 def test_slump_heap_against_the_frames(slump):
@@ -46,13 +46,13 @@ def test_slump_heap_against_the_frames(slump):
     inside = (rho <= slump.series["diameter_m"].iloc[-1] / 2) & (speed <= IN_FLIGHT_MPS)
     assert slump.series["height_m"].iloc[-1] == pytest.approx(float(np.max(last["z"][inside] + last["radius"][inside])), rel=1e-12)
     # the physics of the test: the tube's 64 mm became a wider, lower heap, no mass lost
-    d = m["particle_diameters_m"][0]
-    assert 0.064 + d < slump.quantities["heap_diameter_m"] < m["surface_size_m"]
+    d = m.particle_diameters_m[0]
+    assert 0.064 + d < slump.quantities["heap_diameter_m"] < m.surface_size_m
     assert 2 * d < slump.quantities["heap_height_m"] < 0.1
     assert slump.fill_mass_kg == pytest.approx(float(frames[0][1]["mass"].sum()), rel=1e-12)
     assert slump.lost_kg == pytest.approx(0.0, abs=1e-12)
     # the heap formed at a recorded frame after the lift began
-    times = np.array([t for t, _ in frames]) - m["motion_start_s"]
+    times = np.array([t for t, _ in frames]) - m.motion_start_s
     assert np.min(np.abs(times - slump.quantities["heap_time_s"])) < 1e-9
     assert slump.at_rest and 10 < slump.final["heap_angle_deg"] < 40
 
@@ -63,7 +63,7 @@ def test_slump_regression(slump):
 
 def test_hopper_heap_and_discharge_against_the_frames(hopper):
     m, frames = _frames(DATA / "hopper")
-    start, z_o, r_t = m["motion_start_s"], m["outlet_z_m"], m["top_radius_m"]
+    start, z_o, r_t = m.motion_start_s, m.outlet_z_m, m.top_radius_m
     # independent: the mass above the outlet in every frame, and the frame interval in
     # which 99 % of the fill at the gate's opening had left
     t = np.array([ti for ti, _ in frames])
@@ -74,7 +74,7 @@ def test_hopper_heap_and_discharge_against_the_frames(hopper):
     assert hopper.quantities["heap_time_s"] >= hopper.quantities["discharge_time_s"]
     # and it stays below the outlet: a free heap, not one choking the outlet
     assert hopper.quantities["heap_height_m"] < z_o
-    assert hopper.quantities["heap_diameter_m"] > 2 * m["outlet_radius_m"]
+    assert hopper.quantities["heap_diameter_m"] > 2 * m.outlet_radius_m
     assert hopper.at_rest and not hopper.flags
 
 

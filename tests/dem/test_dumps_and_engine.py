@@ -12,7 +12,8 @@ import numpy as np
 import pytest
 
 from chutecli.dem.dumps import DumpError, iter_frames, read_dump
-from chutecli.dem.engine import EngineProfile, Progress, describe_failure, prepare_directory
+from chutecli.dem.engine import EngineProfile, Progress, describe_failure
+from chutecli.io import check_output_folder
 from chutecli.errors import EngineError, OutputExistsError
 from tests.conftest import ROOT
 
@@ -87,7 +88,7 @@ def test_missing_engine_says_how_to_install(monkeypatch):
     monkeypatch.setenv("CHUTE_LIGGGHTS", "/no/such/liggghts")
     with pytest.raises(EngineError, match="CHUTE_LIGGGHTS"):
         EngineProfile.find()
-    with pytest.raises(EngineError, match="--engine"):
+    with pytest.raises(EngineError, match="--liggghts"):
         EngineProfile.find("/no/such/binary")
 
 
@@ -105,5 +106,5 @@ def test_mpi_argument_list(tmp_path):
 def test_run_directory_is_never_silently_overwritten(tmp_path):
     (tmp_path / "old.txt").write_text("earlier result")
     with pytest.raises(OutputExistsError, match="--overwrite"):
-        prepare_directory(tmp_path)
+        check_output_folder(tmp_path, overwrite=False)
     assert (tmp_path / "old.txt").read_text() == "earlier result"

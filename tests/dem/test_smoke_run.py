@@ -119,13 +119,15 @@ def test_ctrl_c_stops_the_engine_and_keeps_the_logs(tmp_path):
     proc = subprocess.Popen([sys.executable, "-m", "chutecli", "dem", "run", str(SMOKE), "--out", str(out)],
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     deadline = time.monotonic() + 60
-    while time.monotonic() < deadline and not (out / "screen.log").exists():
-        time.sleep(0.2)
+    while time.monotonic() < deadline and not list(tmp_path.glob(".interrupted.new-*/screen.log")):
+        time.sleep(0.2)  # the run is made beside OUT and swapped in at its end
     time.sleep(3.0)  # well into the run
     proc.send_signal(signal.SIGINT)
     output, _ = proc.communicate(timeout=60)
     assert proc.returncode == 3, output
     assert "interrupted: the engine was stopped; logs kept in" in output
+    assert f"the failed run is kept in {out}" in output  # nothing was at OUT: the failed run is put there
+    assert not list(tmp_path.glob(".interrupted.*"))
     assert "Traceback" not in output
     assert "LIGGGHTS" in (out / "screen.log").read_text()
     manifest = json.loads((out / "run.json").read_text())
@@ -134,7 +136,7 @@ def test_ctrl_c_stops_the_engine_and_keeps_the_logs(tmp_path):
     in_run_dir = []
     for pid in pids:
         try:
-            if os.path.realpath(f"/proc/{pid}/cwd") == os.path.realpath(out):
+            if os.path.realpath(f"/proc/{pid}/cwd").startswith(os.path.realpath(tmp_path)):
                 in_run_dir.append(pid)
         except OSError:
             pass
