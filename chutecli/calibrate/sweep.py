@@ -489,7 +489,7 @@ def write_sweep_outputs(result: SweepResult, plan: dict) -> list[Path]:
 
         first = next(iter(plan["runs"]), None)
         if first is not None and (out / first["case"]).is_file():
-            recordings = load_recordings(load_case(out / first["case"], check_physics=False))
+            recordings = load_recordings(load_case(out / first["case"], check_recordings=False))
     except ChuteError:
         recordings = None
     for zone in sorted(set(result.profiles["zone"])) if len(result.profiles) else []:

@@ -59,14 +59,18 @@ def material_terminal_velocity(case: Case) -> float:
     if m.terminal_velocity_mps is not None:
         return m.terminal_velocity_mps
     env = case.environment
-    return terminal_velocity(
-        m.mean_diameter_m,
-        m.particle_density_kgm3,
-        m.sphericity,
-        method=m.terminal_velocity_method,
-        air_density_kgm3=env.air_density_kgm3,
-        air_viscosity_pas=env.air_viscosity_pas,
-    )
+    try:
+        return terminal_velocity(
+            m.mean_diameter_m,
+            m.particle_density_kgm3,
+            m.sphericity,
+            method=m.terminal_velocity_method,
+            air_density_kgm3=env.air_density_kgm3,
+            air_viscosity_pas=env.air_viscosity_pas,
+        )
+    except ValueError as exc:  # outside the correlation's range: the user can give the velocity
+        raise CaseError(case.source or "<case>", "material.terminal_velocity_method",
+                        f"{exc}; give material.terminal_velocity_mps instead") from None
 
 
 def stream_width(case: Case) -> float:

@@ -446,11 +446,14 @@ def predict_flow(case: Case, recordings=None) -> TransferFlow:
     if case.receiving_conveyor is not None and previous is not None:
         fall = free_flight(*previous, drag)
         below = np.flatnonzero(fall.z_m <= case.receiving_conveyor.surface_z_m)
-        if below.size and below[0] > 0:
+        if not below.size:
+            raise CaseError(case.source or "<case>", "receiving_conveyor.surface_z_m",
+                            f"the stream does not come down to the receiving belt within {FLIGHT_T_MAX_S:g} s of free fall")
+        if below[0] > 0:
             i = below[0] - 1
             f = (fall.z_m[i] - case.receiving_conveyor.surface_z_m) / (fall.z_m[i] - fall.z_m[i + 1])
             result.landing = fall.upto(i, f)
-        else:
+        else:  # the surface's exit is at or below the belt's level (the loader refuses that)
             result.landing = Path2D(*(np.array([v]) for v in previous))
         inc = math.radians(case.receiving_conveyor.inclination_deg)
         result.landing_speed_along_belt_mps = float(

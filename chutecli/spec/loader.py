@@ -2,68 +2,38 @@
 
 :func:`load_case` raises :class:`~chutecli.errors.CaseError` naming the file, the key
 path and what was expected; it never uses ``assert`` and never shows a traceback's
-worth of pydantic detail.  YAML is read with a safe loader that also rejects duplicate
-keys, since a silently dropped duplicate is a wrong answer with no error.
+worth of pydantic detail.  Files are read by :mod:`chutecli.spec.files` (safe YAML,
+size and depth limits); every number is bounded by the model
+(:mod:`chutecli.spec.model`); the cross-field checks here make sure that what the
+models rely on holds (an entry with arc ahead of it, a receiving belt below the stream).
+
+The loader is the bottom of the stack and imports no physics.  Whether the discharged
+stream reaches the first surface needs the trajectory models:
+:func:`chutecli.predict.transfer.check_reachable` does that, and ``chute check`` calls it.
 """
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 from typing import Any
 
-import yaml
 from pydantic import ValidationError
 
 from chutecli.errors import CaseError
-from chutecli.spec.model import Case
+from chutecli.spec.files import data_lines, read_text, read_yaml
+from chutecli.spec.model import IDENTIFIER_PATTERN, LOWEST_LEVEL_M, Case
+from chutecli.spec.recordings import load_recordings
 
+__all__ = ["case_from_mapping", "data_lines", "key_path", "load_case", "read_text", "read_yaml"]
 
-class _StrictSafeLoader(yaml.SafeLoader):
-    """SafeLoader that refuses duplicate mapping keys."""
+#: Least arc a measured entry must leave ahead of the stream [deg]: the flow needs a
+#: span to integrate over, and an entry at the exit is a stream that never flows.
+MIN_ARC_AHEAD_DEG = 0.1
+#: Least span of a hood or spoon arc [deg].
+MIN_ARC_SPAN_DEG = 1.0
 
-
-def _construct_mapping(loader: yaml.SafeLoader, node: yaml.MappingNode, deep: bool = False) -> dict:
-    mapping: dict[Any, Any] = {}
-    for key_node, value_node in node.value:
-        key = loader.construct_object(key_node, deep=deep)
-        if key in mapping:
-            raise yaml.constructor.ConstructorError(
-                None, None, f"duplicate key {key!r}", key_node.start_mark
-            )
-        mapping[key] = loader.construct_object(value_node, deep=deep)
-    return mapping
-
-
-_StrictSafeLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_mapping)
-
-
-def read_text(path: str | Path) -> str:
-    """A user's input file as text; a missing or unreadable file is a one-line :class:`CaseError`."""
-    path = Path(path)
-    try:
-        return path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise CaseError(path, "", "file not found") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise CaseError(path, "", f"cannot be read ({exc.__class__.__name__}: {exc})") from None
-
-
-def data_lines(text: str) -> list[tuple[int, str]]:
-    """The (1-based line number, line) pairs of a CSV text that are neither blank nor ``#`` comments."""
-    return [(i, line) for i, line in enumerate(text.splitlines(), start=1) if line.strip() and not line.lstrip().startswith("#")]
-
-
-def read_yaml(path: str | Path) -> Any:
-    """Parse a YAML file safely; syntax problems become a one-line :class:`CaseError`."""
-    path = Path(path)
-    text = read_text(path)
-    try:
-        return yaml.load(text, Loader=_StrictSafeLoader)  # noqa: S506 - a SafeLoader subclass
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
-        problem = getattr(exc, "problem", None) or str(exc)
-        raise CaseError(path, "", f"not valid YAML{where}: {problem}") from None
+_KEY_LIKE = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 
 
 def key_path(loc: tuple) -> str:
@@ -72,8 +42,12 @@ def key_path(loc: tuple) -> str:
     for part in loc:
         if isinstance(part, int):
             out += f"[{part}]"
-        else:
-            out += ("." if out else "") + str(part)
+        elif part == "[key]":  # pydantic's marker of a dict key that failed
+            continue
+        elif isinstance(part, str) and _KEY_LIKE.fullmatch(part):
+            out += ("." if out else "") + part
+        else:  # a user's key that is no name (it may hold a line break): shown quoted
+            out += f"[{str(part)!r}]"
     return out
 
 
@@ -117,11 +91,18 @@ def _describe(error: dict) -> str:
         return f"expected a value {words} {bound}, got {shown}"
     if kind in _EXPECTED:
         return f"expected {_EXPECTED[kind]}, got {shown}"
+    if kind == "string_pattern_mismatch" and ctx.get("pattern") == IDENTIFIER_PATTERN:
+        return f"expected a name (a letter, then letters, digits or _, at most 64), got {shown}"
     if kind in ("too_short", "too_long"):
-        return f"expected {ctx.get('min_length', ctx.get('max_length'))} items, got {ctx.get('actual_length')}"
+        if "min_length" in ctx:
+            return f"expected at least {ctx['min_length']} item(s), got {ctx.get('actual_length')}"
+        return f"expected at most {ctx.get('max_length')} items, got {ctx.get('actual_length')}"
+    if kind in ("string_too_short", "string_too_long"):
+        limit = ctx.get("min_length", ctx.get("max_length"))
+        return f"expected text of {'at least' if kind == 'string_too_short' else 'at most'} {limit} characters"
     if kind == "literal_error":
         return f"expected one of {ctx.get('expected')}, got {shown}"
-    msg = error["msg"]
+    msg = " ".join(error["msg"].split())
     if msg.startswith("Value error, "):
         return msg[len("Value error, "):]
     return f"{msg[0].lower() + msg[1:]}, got {shown}"
@@ -146,6 +127,8 @@ def case_from_mapping(data: Any, source: str | Path = "<case>") -> Case:
         first = exc.errors()[0]
         raise CaseError(source, key_path(_model_loc(first)), _describe(first)) from None
     _check_references(case, source)
+    _check_entries(case, source)
+    _check_levels(case, source)
     case._source = str(source)
     return case
 
@@ -165,28 +148,66 @@ def _check_references(case: Case, source: str | Path) -> None:
         raise CaseError(source, "chute_flow.hood_entry", "given but the case has no hood")
     if case.spoon is None and case.chute_flow.spoon_entry is not None:
         raise CaseError(source, "chute_flow.spoon_entry", "given but the case has no spoon")
-    for arc_name, entry in (("hood", case.chute_flow.hood_entry), ("spoon", case.chute_flow.spoon_entry)):
+
+
+def _check_entries(case: Case, source: str | Path) -> None:
+    """Each arc spans at least a degree; a measured entry lies on its arc with arc ahead of it."""
+    for arc_name in ("hood", "spoon"):
         arc = getattr(case, arc_name)
-        if entry is None or arc is None:
+        if arc is None:
             continue
-        lo, hi = sorted((arc.theta_start_deg, arc.theta_end_deg))
-        if not lo <= entry.theta_deg <= hi:
+        if abs(arc.theta_start_deg - arc.theta_end_deg) < MIN_ARC_SPAN_DEG:
+            raise CaseError(source, arc_name, f"expected an arc of at least {MIN_ARC_SPAN_DEG:g} deg from "
+                                              f"theta_start_deg to theta_end_deg")
+        entry = getattr(case.chute_flow, f"{arc_name}_entry")
+        if entry is None:
+            continue
+        # Flow order: the hood runs towards decreasing θ, the spoon towards increasing θ.
+        sign = -1.0 if arc_name == "hood" else 1.0
+        travelled = sign * (entry.theta_deg - arc.theta_start_deg)
+        ahead = sign * (arc.theta_end_deg - entry.theta_deg)
+        if travelled < 0 or ahead < MIN_ARC_AHEAD_DEG:
+            lo, hi = sorted((arc.theta_start_deg, arc.theta_end_deg))
             raise CaseError(
                 source,
                 f"chute_flow.{arc_name}_entry.theta_deg",
-                f"expected an angle on the {arc_name}'s arc ({lo:g}..{hi:g} deg), got {entry.theta_deg:g}",
+                f"expected an angle on the {arc_name}'s arc ({lo:g}..{hi:g} deg) at least {MIN_ARC_AHEAD_DEG:g} deg "
+                f"before its end ({arc.theta_end_deg:g} deg), got {entry.theta_deg:g}",
             )
 
 
-def load_case(path: str | Path, *, check_physics: bool = True) -> Case:
+def _check_levels(case: Case, source: str | Path) -> None:
+    """The levels the stream falls to lie below the pulley, and the receiving belt below the last exit."""
+    below_pulley = -case.feed_conveyor.belt_radius_m
+    rc = case.receiving_conveyor
+    if rc is not None:
+        if rc.surface_z_m >= below_pulley:
+            raise CaseError(source, "receiving_conveyor.surface_z_m",
+                            f"expected a level below the head pulley (below {below_pulley:.3g} m), got {rc.surface_z_m:g}")
+        last = case.spoon if case.spoon is not None else case.hood
+        if last is not None:
+            name = "spoon" if case.spoon is not None else "hood"
+            exit_z = last.exit_point()[1]
+            if rc.surface_z_m >= exit_z:
+                raise CaseError(source, "receiving_conveyor.surface_z_m",
+                                f"expected a level below the {name}'s exit (z = {exit_z:.3g} m), got {rc.surface_z_m:g}")
+            if rc.surface_z_m < exit_z + LOWEST_LEVEL_M:
+                raise CaseError(source, "receiving_conveyor.surface_z_m",
+                                f"expected a drop of at most {-LOWEST_LEVEL_M:g} m below the {name}'s exit "
+                                f"(z = {exit_z:.3g} m), got {rc.surface_z_m:g}")
+    z_end = case.trajectory.z_end_m
+    if z_end is not None and z_end >= below_pulley:
+        raise CaseError(source, "trajectory.z_end_m",
+                        f"expected a level below the head pulley (below {below_pulley:.3g} m), got {z_end:g}")
+
+
+def load_case(path: str | Path, *, check_recordings: bool = True) -> Case:
     """Read, validate and cross-check a case file.
 
     Parameters
     ----------
     path : the YAML case file
-    check_physics : also check what needs the models: that the discharged stream reaches
-        the hood (or spoon) it is meant to meet, and that every recording file exists
-        and is well formed
+    check_recordings : also check that every recording file exists and is well formed
 
     Raises
     ------
@@ -195,11 +216,6 @@ def load_case(path: str | Path, *, check_physics: bool = True) -> Case:
     """
     path = Path(path)
     case = case_from_mapping(read_yaml(path), path)
-    if check_physics:
-        # Imported here: the loader stays importable without the physics stack.
-        from chutecli.spec.recordings import load_recordings
-        from chutecli.predict.transfer import check_reachable
-
+    if check_recordings:
         load_recordings(case)
-        check_reachable(case)
     return case

@@ -16,18 +16,78 @@ checks that need physics (can the stream reach the hood?) live in
 from __future__ import annotations
 
 import math
+import re
 from typing import Annotated, Literal, Optional
 
-from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, model_validator
+from pydantic import AfterValidator, BaseModel, BeforeValidator, ConfigDict, Field, PrivateAttr, model_validator
+
+from chutecli.physics.trajectory_methods import TRAJECTORY_METHODS
 
 #: Friction coefficients outside this range are a typing mistake, not a material.
 FRICTION_RANGE = (0.0, 1.5)
 
-Positive = Annotated[float, Field(gt=0)]
-NonNegative = Annotated[float, Field(ge=0)]
-Friction = Annotated[float, Field(ge=FRICTION_RANGE[0], le=FRICTION_RANGE[1])]
-Fraction = Annotated[float, Field(ge=0, le=1)]
-Angle = Annotated[float, Field(ge=-360, le=360)]
+
+#: Exponent numbers without a sign after the ``e`` (``5e6``, ``5.0e6``): YAML 1.2 numbers
+#: that PyYAML (YAML 1.1) leaves as text.  The only text a number field converts.
+_YAML11_EXPONENT = re.compile(r"^[-+]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)[eE][0-9]+$")
+
+
+def _yaml12_number(value):
+    if isinstance(value, str) and _YAML11_EXPONENT.match(value.strip()):
+        return float(value)
+    return value
+
+
+def bounded(lo: float, hi: float, why: str, *, lo_open: bool = False, hi_open: bool = False):
+    """A finite number in [lo, hi] (open ends where asked), with the reason for the bounds.
+
+    Every number of a case goes through one of these: ``strict`` refuses ``true`` and
+    ``"0.3"`` for a number (only ``5e6``, which PyYAML reads as text, is converted),
+    ``allow_inf_nan=False`` refuses ``.inf`` and ``.nan``, and the
+    bounds keep each value inside the range the models were written for, so that a case
+    ``chute check`` accepts can be run by every command.  ``why`` becomes the field's
+    description (the case-file reference is generated from it).
+    """
+    limits = {"gt" if lo_open else "ge": lo, "lt" if hi_open else "le": hi}
+    shown = f"{'(' if lo_open else '['}{lo:g}, {hi:g}{')' if hi_open else ']'}"
+    return Annotated[float, BeforeValidator(_yaml12_number),
+                     Field(strict=True, allow_inf_nan=False, description=f"{shown}: {why}", **limits)]
+
+
+Friction = bounded(*FRICTION_RANGE, "a friction coefficient above 1.5 (56 deg) is a typing mistake, not a material")
+Fraction = bounded(0, 1, "a share")
+Restitution = bounded(0.01, 1, "LIGGGHTS needs e > 0; below 0.01 the damping of the contact model diverges")
+Angle = bounded(-360, 360, "an angle in degrees")
+ArcAngle = bounded(-10, 180, "hood and spoon angles in the project's convention (see Hood, Spoon)")
+BeltIncline = bounded(-30, 30, "steeper belts do not carry bulk material")
+Coordinate = bounded(-50, 50, "a position in the pulley frame [m]; a transfer is smaller than 50 m")
+ParticleDiameter = bounded(1e-5, 0.5, "10 um powder to 0.5 m lumps: the range of the drag and contact models", lo_open=False)
+ArcRadius = bounded(0.01, 20, "hood and spoon radii [m]: 10 mm to 20 m")
+SurfaceWidth = bounded(0.005, 5, "chute, stream and belt widths [m]: 5 mm to 5 m (the widest belts are 3.2 m)")
+BeltSpeed = bounded(0.05, 15, "belt speeds [m/s]: 0.05 m/s creep to 15 m/s, beyond the fastest conveyors (~12 m/s)")
+StreamSpeed = bounded(0.01, 30, "stream speeds [m/s]: 0.01 m/s (a stalled stream) to 30 m/s (a 45 m drop)")
+BenchLength = bounded(0.005, 5, "bench-test dimensions [m]")
+BenchSpeed = bounded(1e-3, 10, "bench-test speeds [m/s]")
+SimTime = bounded(1e-4, 3600, "simulated times [s]: up to an hour of model time")
+ModelLength = bounded(0.01, 10, "lengths of belt modelled in DEM [m]")
+
+#: Keys that reach a DEM deck as identifiers (liner names): a letter, then letters,
+#: digits or underscores, at most 64 characters.  Nothing else can start a new deck
+#: command, expand a variable (``$``) or continue a line (``&``).
+IDENTIFIER_PATTERN = r"^[A-Za-z][A-Za-z0-9_]{0,63}$"
+Identifier = Annotated[str, Field(strict=True, pattern=IDENTIFIER_PATTERN,
+                                  description="a name: a letter, then letters, digits or _ (at most 64)")]
+
+
+def _one_printable_line(text: str) -> str:
+    if any(not ch.isprintable() for ch in text):
+        raise ValueError("expected one line of printable text (no line breaks, tabs or control characters)")
+    return text
+
+
+#: Free text (case name, description, labels): one printable line.  It reaches decks
+#: only inside comments, and the deck's comment filter strips what LIGGGHTS would read there.
+Text = Annotated[str, Field(strict=True, max_length=2000), AfterValidator(_one_printable_line)]
 
 
 class _Section(BaseModel):
@@ -36,29 +96,33 @@ class _Section(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
 
+Flag = Annotated[bool, Field(strict=True)]
+
+
 class SizeFraction(_Section):
-    diameter_m: Positive
-    mass_fraction: Annotated[float, Field(gt=0, le=1)]
+    diameter_m: ParticleDiameter
+    mass_fraction: bounded(0, 1, "a share of the mass", lo_open=True)
 
 
 class Material(_Section):
     """Bench-test properties of the bulk material (the paper's Table 1)."""
 
-    particle_diameter_m: Optional[Positive] = None
-    size_distribution: Optional[list[SizeFraction]] = None
-    particle_density_kgm3: Positive
-    bulk_density_kgm3: Positive
-    sphericity: Annotated[float, Field(gt=0, le=1)] = 1.0
-    restitution: Annotated[float, Field(gt=0, le=1)]
+    particle_diameter_m: Optional[ParticleDiameter] = None
+    #: At most 50 sizes: each becomes two particle templates of the DEM deck.
+    size_distribution: Optional[Annotated[list[SizeFraction], Field(min_length=1, max_length=50)]] = None
+    particle_density_kgm3: bounded(50, 25000, "lighter than polystyrene beads to heavier than tungsten [kg/m^3]")
+    bulk_density_kgm3: bounded(20, 25000, "loose-poured bulk density [kg/m^3], at most the particle density")
+    sphericity: bounded(0.1, 1, "Wadell sphericity; the drag correlations are fitted above about 0.1", lo_open=False) = 1.0
+    restitution: Restitution
     particle_friction: Friction
     #: Share of particles that slide rather than roll (the paper's "% restrain"), 0..1.
     restraint: Fraction = 1.0
-    terminal_velocity_mps: Optional[Positive] = None
+    terminal_velocity_mps: Optional[bounded(0.05, 200, "terminal velocity [m/s]: fine powder to large lumps")] = None
     terminal_velocity_method: Literal["pettyjohn", "haider_levenspiel"] = "pettyjohn"
     #: Adhesive (cohesive) stress between burden and belt; 0 for a free-flowing solid.
-    adhesive_stress_pa: NonNegative = 0.0
-    youngs_modulus_pa: Positive = 5.0e6
-    poisson_ratio: Annotated[float, Field(gt=0, lt=0.5)] = 0.3
+    adhesive_stress_pa: bounded(0, 1e4, "adhesive stress [Pa]: 10 kPa is a sticky clay") = 0.0
+    youngs_modulus_pa: bounded(1e4, 1e12, "Young's modulus [Pa]: reduced DEM moduli (1e4) to steel (2e11)") = 5.0e6
+    poisson_ratio: bounded(0, 0.5, "Poisson's ratio of an elastic solid", lo_open=True, hi_open=True) = 0.3
 
     @model_validator(mode="after")
     def _one_size(self) -> "Material":
@@ -86,21 +150,21 @@ class Liner(_Section):
     """A surface material; friction is against the case's bulk material."""
 
     wall_friction: Friction
-    restitution: Optional[Annotated[float, Field(gt=0, le=1)]] = None
+    restitution: Optional[Restitution] = None
 
 
 class FeedConveyor(_Section):
-    belt_speed_mps: Positive
-    feed_rate_tph: Positive
-    belt_width_m: Positive
-    inclination_deg: Annotated[float, Field(ge=-30, le=30)] = 0.0
-    pulley_diameter_m: Positive
-    belt_thickness_m: NonNegative = 0.0
-    trough_angle_deg: Annotated[float, Field(ge=0, le=60)] = 0.0
-    surcharge_angle_deg: Annotated[float, Field(gt=0, le=45)] = 20.0
+    belt_speed_mps: BeltSpeed
+    feed_rate_tph: bounded(0.01, 20000, "feed rate [t/h]: a trickle to beyond the largest conveyors (~15,000 t/h)")
+    belt_width_m: SurfaceWidth
+    inclination_deg: BeltIncline = 0.0
+    pulley_diameter_m: bounded(0.05, 4, "head pulley diameter [m]: 50 mm to 4 m")
+    belt_thickness_m: bounded(0, 0.1, "belt thickness [m]: at most 100 mm") = 0.0
+    trough_angle_deg: bounded(0, 60, "idler trough angle [deg]: flat to deep trough") = 0.0
+    surcharge_angle_deg: bounded(0, 45, "surcharge angle [deg]", lo_open=True) = 20.0
     #: Length of the centre roll as a share of the belt width (troughed belts).
-    centre_roll_fraction: Annotated[float, Field(gt=0, le=1)] = 1.0 / 3.0
-    liner: str
+    centre_roll_fraction: bounded(0, 1, "a share of the belt width", lo_open=True) = 1.0 / 3.0
+    liner: Identifier
 
     @property
     def belt_radius_m(self) -> float:
@@ -116,18 +180,34 @@ class Converging(_Section):
     """Linear taper of the spoon's width from ``from_theta_deg`` to its exit."""
 
     from_theta_deg: Angle
-    exit_width_m: Positive
+    exit_width_m: SurfaceWidth
+
+
+def _flow_direction(theta_deg: float) -> tuple[float, float]:
+    # The same unit tangent for hood and spoon (chutecli.physics.chute_flow.flow_direction);
+    # repeated here as two lines so the model stays free of the physics stack.
+    t = math.radians(theta_deg)
+    return math.sin(t), -math.cos(t)
 
 
 class _Arc(_Section):
-    centre_m: tuple[float, float]
-    radius_m: Positive
-    theta_start_deg: Annotated[float, Field(ge=-10, le=180)]
-    theta_end_deg: Annotated[float, Field(ge=-10, le=180)]
-    width_m: Positive
-    liner: str
+    centre_m: tuple[Coordinate, Coordinate]
+    radius_m: ArcRadius
+    theta_start_deg: ArcAngle
+    theta_end_deg: ArcAngle
+    width_m: SurfaceWidth
+    liner: Identifier
     #: Optional straight section tangent to the arc at its exit.
-    exit_straight_m: NonNegative = 0.0
+    exit_straight_m: bounded(0, 20, "straight exit section [m]") = 0.0
+
+    def point(self, theta_deg: float) -> tuple[float, float]:  # pragma: no cover - defined by each arc
+        raise NotImplementedError
+
+    def exit_point(self) -> tuple[float, float]:
+        """Where the stream leaves the surface at its exit (end of the straight, if any) [m]."""
+        x, z = self.point(self.theta_end_deg)
+        tx, tz = _flow_direction(self.theta_end_deg)
+        return x + tx * self.exit_straight_m, z + tz * self.exit_straight_m
 
 
 class Hood(_Arc):
@@ -166,65 +246,70 @@ class Spoon(_Arc):
         return (self.centre_m[0] - self.radius_m * math.cos(t), self.centre_m[1] - self.radius_m * math.sin(t))
 
 
+#: Deepest level followed below the head pulley [m]: free falls are followed for
+#: 1.6 s (chutecli.predict.transfer.FLIGHT_T_MAX_S), a 12.5 m drop from rest.
+LOWEST_LEVEL_M = -10.0
+
+
 class ReceivingConveyor(_Section):
-    belt_speed_mps: NonNegative
-    inclination_deg: Annotated[float, Field(ge=-30, le=30)] = 0.0
-    surface_z_m: float
-    liner: str
+    belt_speed_mps: bounded(0, 15, "receiving belt speed [m/s]; 0 for a stopped belt or a bin")
+    inclination_deg: BeltIncline = 0.0
+    #: Level of the belt's surface below the stream's landing [m]: below the head pulley,
+    #: below the exit of the last surface, and within the 10 m a free fall is followed for.
+    surface_z_m: bounded(LOWEST_LEVEL_M, 0, "below the head pulley's centre and at most 10 m below it [m]")
+    liner: Identifier
 
 
 class Entry(_Section):
     """A measured impact: where the stream meets the surface and at what speed."""
 
     theta_deg: Angle
-    speed_mps: Positive
+    speed_mps: StreamSpeed
 
 
 class ChuteFlow(_Section):
     """Settings of Roberts' continuum model."""
 
     #: Ratio of lateral to normal pressure in the stream, K_v (Roberts: 0.4–0.6).
-    k_v: Annotated[float, Field(ge=0, le=2)] = 0.4
+    k_v: bounded(0, 2, "Roberts' lateral-to-normal pressure ratio K_v (0.4-0.6 in practice)") = 0.4
     #: Start the hood from a measured impact instead of the computed trajectory.
     hood_entry: Optional[Entry] = None
     #: Start the spoon from a measured impact instead of the computed free fall.
     spoon_entry: Optional[Entry] = None
     #: A constant equivalent friction μ_E instead of eq. 1 along the flow.
-    equivalent_friction: Optional[Annotated[float, Field(gt=0, le=FRICTION_RANGE[1])]] = None
+    equivalent_friction: Optional[bounded(0, FRICTION_RANGE[1], "a constant equivalent friction", lo_open=True)] = None
     #: Width B of the stream in eq. 1; default: the burden's width on the feed belt,
     #: capped by each surface's width.
-    stream_width_m: Optional[Positive] = None
+    stream_width_m: Optional[SurfaceWidth] = None
     #: Add quadratic air drag (terminal velocity from the material) to chute and free fall.
-    air_drag: bool = False
+    air_drag: Flag = False
     #: Extra factor on the speed kept at an impact (1: only the friction rule).
-    impact_loss_factor: Annotated[float, Field(gt=0, le=1)] = 1.0
+    impact_loss_factor: bounded(0, 1, "share of the speed kept at an impact", lo_open=True) = 1.0
 
 
 class GolkaDivergence(_Section):
-    upper: Annotated[float, Field(ge=0, le=1)] = 0.0
-    lower: Annotated[float, Field(ge=0, le=1)] = 0.0
+    upper: Fraction = 0.0
+    lower: Fraction = 0.0
 
 
-TRAJECTORY_METHOD_NAMES = (
-    "cema_1997",
-    "cema_6",
-    "mhea",
-    "goodyear",
-    "booth",
-    "dunlop",
-    "golka",
-    "golka_divergent",
-    "korzen",
-    "korzen_drag",
-)
+#: The trajectory methods a case may name: the registry's keys (never a hand copy).
+TRAJECTORY_METHOD_NAMES = tuple(TRAJECTORY_METHODS)
+
+
+def _distinct(names: list[str]) -> list[str]:
+    repeated = sorted({n for n in names if names.count(n) > 1})
+    if repeated:
+        raise ValueError(f"method {repeated[0]!r} is listed more than once")
+    return names
 
 
 class Trajectory(_Section):
     """Settings of the discharge-trajectory study."""
 
-    methods: list[Literal[TRAJECTORY_METHOD_NAMES]] = list(TRAJECTORY_METHOD_NAMES)  # type: ignore[valid-type]
+    methods: Annotated[list[Literal[TRAJECTORY_METHOD_NAMES]], Field(min_length=1),  # type: ignore[valid-type]
+                       AfterValidator(_distinct)] = list(TRAJECTORY_METHOD_NAMES)
     #: Lowest level drawn [m]; default: the receiving belt's surface, else 1.5 m below the pulley.
-    z_end_m: Optional[float] = None
+    z_end_m: Optional[bounded(LOWEST_LEVEL_M, 0, "below the head pulley and at most 10 m below it [m]")] = None
     #: Static and kinetic friction of the burden on the belt; default: the belt liner's.
     belt_friction_static: Optional[Friction] = None
     belt_friction_kinetic: Optional[Friction] = None
@@ -232,55 +317,61 @@ class Trajectory(_Section):
 
 
 class Environment(_Section):
-    air_density_kgm3: Positive = 1.2
-    air_viscosity_pas: Positive = 1.81e-5
+    air_density_kgm3: bounded(0.05, 5, "air density [kg/m^3]: high altitude to compressed air") = 1.2
+    air_viscosity_pas: bounded(1e-6, 1e-3, "dynamic viscosity of air [Pa s] (1.8e-5 at 20 C)") = 1.81e-5
 
 
 class DEM(_Section):
     """Settings of the LIGGGHTS model of the transfer (the physics comes from the rest of the case)."""
 
     #: Length of feed belt modelled upstream of the pulley's tangent point [m].
-    feed_length_m: Positive = 0.6
+    feed_length_m: ModelLength = 0.6
     #: Length of receiving belt modelled past the spoon's exit (or the stream's landing) [m].
-    receiving_length_m: Positive = 0.6
+    receiving_length_m: ModelLength = 0.6
     #: Height of the hood's and spoon's side walls, measured from the liner [m].
-    side_wall_height_m: Positive = 0.15
+    side_wall_height_m: bounded(0.005, 2, "side wall height [m]") = 0.15
     #: Largest gap between a facetted arc and the true arc, as a share of the particle diameter.
-    chord_tolerance: Annotated[float, Field(gt=0, le=0.5)] = 0.05
+    chord_tolerance: bounded(0.001, 0.5, "a share of the particle diameter") = 0.05
     #: Largest facet angle on curved surfaces [deg] (coarser pulley facets make particles bounce).
-    max_facet_deg: Annotated[float, Field(gt=0, le=10)] = 1.0
+    max_facet_deg: bounded(0.01, 10, "facet angle [deg]") = 1.0
     #: Time step as a share of the Rayleigh time.
-    timestep_fraction: Annotated[float, Field(gt=0, le=0.5)] = 0.15
+    timestep_fraction: bounded(0.001, 0.5, "a share of the Rayleigh time") = 0.15
     #: Simulated time [s].
-    duration_s: Positive = 2.0
+    duration_s: SimTime = 2.0
     #: Interval between particle dumps [s].
-    dump_interval_s: Positive = 0.01
+    dump_interval_s: SimTime = 0.01
     #: Rolling-resistance model of LIGGGHTS (how `restraint` enters: see the deck).
     rolling_model: Literal["epsd2", "cdt", "none"] = "epsd2"
     #: Quadratic air drag on every particle (terminal velocity from the material).
-    air_drag: bool = False
+    air_drag: Flag = False
     #: Cohesion energy density of the SJKR model [J/m^3]; 0 switches cohesion off.
-    cohesion_energy_density_jm3: NonNegative = 0.0
+    cohesion_energy_density_jm3: bounded(0, 1e8, "SJKR cohesion energy density [J/m^3]") = 0.0
     #: Speed of the stream leaving the pulley as a share of belt speed (belt slip), 0..1.
-    belt_slip_factor: Annotated[float, Field(gt=0, le=1)] = 1.0
-    #: Seed of the particle insertion (LIGGGHTS takes seeds above 10000; the deck uses the
-    #: next primes after it, so smaller seeds would all give the same stream).
-    seed: Annotated[int, Field(gt=10000)] = 32452843
+    belt_slip_factor: bounded(0, 1, "a share of the belt speed", lo_open=True) = 1.0
+    #: Seed of the particle insertion (LIGGGHTS takes seeds above 10000 and below 2^31; the
+    #: deck uses the next primes after it, so smaller seeds would all give the same stream).
+    seed: Annotated[int, Field(strict=True, gt=10000, lt=2**31 - 1000)] = 32452843
     #: Particle diameter used in the simulation instead of the material's (a coarse-grained smoke run).
-    particle_diameter_m: Optional[Positive] = None
+    particle_diameter_m: Optional[ParticleDiameter] = None
     #: Coarse-graining factor k: each simulated parcel is k times the particle diameter, with
     #: the scaling rules of docs/coarse-graining.md (density, friction, restitution and
     #: Young's modulus kept, cohesion energy density x k, mass rate kept, time step from the
     #: parcel's Rayleigh time).  1 = full size.  Applied in the deck (LIGGGHTS-PUBLIC 3.8
     #: has no coarse-graining command).
-    coarse_graining: Annotated[float, Field(ge=1, le=10)] = 1.0
+    coarse_graining: bounded(1, 10, "coarse-graining factor: full size to parcels of 10 particle diameters") = 1.0
+
+    @model_validator(mode="after")
+    def _dumps(self) -> "DEM":
+        if self.dump_interval_s > self.duration_s:
+            raise ValueError("dump_interval_s must not exceed duration_s")
+        return self
 
 
 class Recording(_Section):
     zone: Literal["hood", "spoon", "trajectory"]
     #: CSV path, relative to the case file's folder.
-    file: str
-    label: Optional[str] = None
+    file: Annotated[Text, Field(min_length=1, max_length=4096)]
+    label: Optional[Annotated[Text, Field(max_length=200)]] = None
 
 
 class SlumpTest(_Section):
@@ -290,26 +381,26 @@ class SlumpTest(_Section):
     """
 
     #: Inner diameter of the acrylic tube [m]; the paper gives "NB 64mm" (nominal bore).
-    tube_inner_diameter_m: Positive = 0.064
+    tube_inner_diameter_m: BenchLength = 0.064
     #: Length of the tube [m] ("L=184mm"); it is filled to its rim.
-    tube_length_m: Positive = 0.184
+    tube_length_m: BenchLength = 0.184
     #: Lifting speed [m/s].  The paper: "slowly lifted" (its DEM removed 23 ring cells
     #: one after the other, i.e. lifted the tube in steps of L/23); not stated: chute's choice.
-    lift_speed_mps: Positive = 0.1
+    lift_speed_mps: BenchSpeed = 0.1
     #: How far the tube is lifted [m]; default its own length.
-    lift_height_m: Optional[Positive] = None
+    lift_height_m: Optional[BenchLength] = None
     #: Liner of the tube (a key of ``liners``).
-    tube_liner: str = "acrylic"
+    tube_liner: Identifier = "acrylic"
     #: Liner of the surface the heap forms on ("on smooth belt").
-    surface_liner: str = "belt"
+    surface_liner: Identifier = "belt"
     #: Side of the square piece of belt modelled [m]; particles rolling off it are lost.
-    surface_size_m: Positive = 0.6
+    surface_size_m: BenchLength = 0.6
     #: Time for the poured fill to come to rest before the lift [s].
-    fill_time_s: Positive = 0.4
+    fill_time_s: SimTime = 0.4
     #: Simulated time from the start of the lift [s].
-    duration_s: Positive = 1.6
+    duration_s: SimTime = 1.6
     #: Interval between particle dumps [s] (the resolution of the heap's time).
-    dump_interval_s: Positive = 0.02
+    dump_interval_s: SimTime = 0.02
 
 
 class HopperTest(_Section):
@@ -320,27 +411,27 @@ class HopperTest(_Section):
     """
 
     #: Height of the outlet above the belt [m] ("75mm above a flat section of conveyor belt").
-    outlet_height_m: Positive = 0.075
+    outlet_height_m: BenchLength = 0.075
     #: Outlet diameter [m] (not stated; about 9 pellet diameters, well clear of arching).
-    outlet_diameter_m: Positive = 0.04
+    outlet_diameter_m: BenchLength = 0.04
     #: Diameter of the hopper's top [m] (not stated; a "small" hopper holding about 0.2 kg).
-    top_diameter_m: Positive = 0.12
+    top_diameter_m: BenchLength = 0.12
     #: Half angle of the cone from the vertical [deg] (not stated; steep enough for mass flow).
-    half_angle_deg: Annotated[float, Field(gt=0, lt=80)] = 30.0
+    half_angle_deg: bounded(0, 80, "cone half angle from the vertical [deg]", lo_open=True, hi_open=True) = 30.0
     #: Liner of the hopper walls (a key of ``liners``).
-    hopper_liner: str = "acrylic"
+    hopper_liner: Identifier = "acrylic"
     #: Liner of the surface the heap forms on.
-    surface_liner: str = "belt"
+    surface_liner: Identifier = "belt"
     #: Speed of the slide gate pulled from under the outlet [m/s] (not stated).
-    gate_speed_mps: Positive = 0.5
+    gate_speed_mps: BenchSpeed = 0.5
     #: Side of the square piece of belt modelled [m].
-    surface_size_m: Positive = 0.6
+    surface_size_m: BenchLength = 0.6
     #: Time for the poured fill to come to rest before the gate opens [s].
-    fill_time_s: Positive = 0.4
+    fill_time_s: SimTime = 0.4
     #: Simulated time from the gate's opening [s].
-    duration_s: Positive = 1.8
+    duration_s: SimTime = 1.8
     #: Interval between particle dumps [s].
-    dump_interval_s: Positive = 0.02
+    dump_interval_s: SimTime = 0.02
 
     @model_validator(mode="after")
     def _cone(self) -> "HopperTest":
@@ -359,10 +450,11 @@ class Calibration(_Section):
 class Case(_Section):
     """One transfer at one operating point."""
 
-    name: Annotated[str, Field(min_length=1)]
-    description: Optional[str] = None
+    name: Annotated[Text, Field(min_length=1, max_length=200)]
+    description: Optional[Text] = None
     material: Material
-    liners: dict[str, Liner]
+    #: Surface materials by name; the names reach DEM decks, so they are identifiers.
+    liners: Annotated[dict[Identifier, Liner], Field(max_length=50)]
     environment: Environment = Environment()
     feed_conveyor: FeedConveyor
     hood: Optional[Hood] = None
@@ -371,7 +463,7 @@ class Case(_Section):
     chute_flow: ChuteFlow = ChuteFlow()
     trajectory: Trajectory = Trajectory()
     dem: DEM = DEM()
-    recordings: list[Recording] = []
+    recordings: Annotated[list[Recording], Field(max_length=100)] = []
     #: Bench-test geometry for ``chute calibrate`` (defaults: the paper's tests).
     calibration: Calibration = Calibration()
 

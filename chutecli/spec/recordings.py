@@ -23,7 +23,7 @@ from typing import Union
 import numpy as np
 
 from chutecli.errors import CaseError
-from chutecli.spec.loader import data_lines
+from chutecli.spec.files import data_lines, read_text
 from chutecli.spec.model import Case, Recording
 from chutecli.tables import Envelope, Tracks, VelocityTable
 

@@ -88,7 +88,7 @@ BAD = [
     ("hood.radius", 0.6, "hood.radius: unknown key"),
     ("hood.radius_m", "big", "hood.radius_m: expected a number"),
     ("material.bulk_density_kgm3", None, "material.bulk_density_kgm3: missing required key"),
-    ("feed_conveyor.belt_speed_mps", -2.0, "feed_conveyor.belt_speed_mps: expected a value greater than 0"),
+    ("feed_conveyor.belt_speed_mps", -2.0, "feed_conveyor.belt_speed_mps: expected a value greater than or equal to 0.05"),
     ("liners.belt.wall_friction", 2.0, "liners.belt.wall_friction: expected a value less than or equal to 1.5"),
     ("hood.centre_m", [1.5, -0.36], "hood: the stream"),
     ("recordings", [{"zone": "hood", "file": "recordings/missing.csv"}], "recordings[0].file: file not found"),
@@ -100,6 +100,8 @@ BAD = [
 def test_bad_input_one_line_exit_2_nothing_written(paper_case_dict, write_case, tmp_path, command, key, value, expected):
     data = set_key(paper_case_dict, key, value)
     if key == "hood.centre_m":
+        if command == "trajectory":
+            pytest.skip("the discharge trajectory needs no hood: a hood out of its reach does not stop it")
         data = set_key(data, "chute_flow.hood_entry", None)
     path = write_case(data)
     out = tmp_path / "out"

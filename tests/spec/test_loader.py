@@ -7,6 +7,7 @@ import math
 import pytest
 
 from chutecli.errors import CaseError
+from chutecli.predict.transfer import check_reachable
 from chutecli.spec.loader import case_from_mapping, load_case
 from tests.conftest import CASES, set_key
 
@@ -33,9 +34,9 @@ BAD = [
     # (dotted key, value, key path in the message, words expected in the message)
     ("hood.radius", 0.6, "hood.radius", "unknown key"),
     ("hood.radius_m", "big", "hood.radius_m", "expected a number, got 'big'"),
-    ("hood.radius_m", -0.66, "hood.radius_m", "greater than 0"),
+    ("hood.radius_m", -0.66, "hood.radius_m", "greater than or equal to 0.01"),
     ("material.particle_density_kgm3", None, "material.particle_density_kgm3", "missing"),
-    ("feed_conveyor.belt_speed_mps", -2.0, "feed_conveyor.belt_speed_mps", "greater than 0"),
+    ("feed_conveyor.belt_speed_mps", -2.0, "feed_conveyor.belt_speed_mps", "greater than or equal to 0.05"),
     ("liners.polystone.wall_friction", 1.7, "liners.polystone.wall_friction", "1.5"),
     ("material.particle_friction", -0.1, "material.particle_friction", "expected a value greater than or equal to 0, got -0.1"),
     ("hood.liner", "steel", "hood.liner", "unknown liner 'steel'"),
@@ -63,8 +64,9 @@ def test_bad_input_names_file_key_and_expectation(paper_case_dict, write_case, k
 def test_hood_the_stream_cannot_reach(paper_case_dict, write_case):
     data = set_key(paper_case_dict, "chute_flow.hood_entry", None)
     data = set_key(data, "hood.centre_m", [1.5, -0.36])  # hood moved 1.75 m downstream
+    case = load_case(write_case(data))  # the loader imports no physics: the reach is predict's check
     with pytest.raises(CaseError) as info:
-        load_case(write_case(data))
+        check_reachable(case)
     assert info.value.key == "hood"
     assert "cannot reach the hood" in info.value.message
 

@@ -1,0 +1,230 @@
+"""Mutation-fuzz campaign: shipped cases, mutated, through chute's commands in-process.
+
+Each mutant is one shipped case with one to three random changes (a number replaced by
+``.inf``, ``nan``, 0, a negative, 1e30, 1e308, 5e-4, a tiny or huge value; a value
+swapped for another type; a key deleted; an angle pushed to or past its extremes; a
+hostile string).  Every mutant goes through ``chute check``; a mutant that ``check``
+accepts then goes through ``flow`` and ``trajectory`` (and, for a share of them, through
+``compare`` and ``diagnose``), each with its outputs in a temporary folder.
+
+An outcome is one of: exit 0, a refusal (exit 2 with a one-line message) or a bug (any
+other exit status, or an uncaught exception).  The campaign passes when there are no
+bugs.  Run::
+
+    nice -n 10 .venv/bin/python benchmarks/fuzz_campaign.py --mutants 10000 --slow-every 50
+
+It prints the counts per command and outcome and the first traceback of each distinct
+crash site (file:line of the innermost chute frame).
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+import random
+import sys
+import tempfile
+import time
+import traceback
+from collections import Counter, defaultdict
+from pathlib import Path
+
+import yaml
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from click.testing import CliRunner  # noqa: E402
+
+from chutecli.cli.main import cli  # noqa: E402
+
+#: The cases mutated: the hood case of the paper's Table 2, a spoon, trajectories and the DEM smoke case.
+SEED_CASES = (
+    "cases/uow_hood_2mps_5tph.yaml",
+    "cases/uow_hood_2mps_28tph.yaml",
+    "cases/uow_spoon_2mps.yaml",
+    "cases/uow_spoon_3mps_B.yaml",
+    "cases/uow_trajectory_1mps.yaml",
+    "cases/uow_trajectory_5mps.yaml",
+    "cases/smoke_hood.yaml",
+)
+
+SPECIAL_NUMBERS = (
+    float("inf"), float("-inf"), float("nan"), 0, 0.0, -1.0, -0.5, 1e30, -1e30, 1e308, 5e-4, 1e-12, 1e-300,
+    1e6, 1e12, 2**31, 2**63, -(2**63), 360, -360, 180, 90, -90, 179.999, 1e-9, 1.0, 0.999999, 1.5,
+)
+HOSTILE_STRINGS = (
+    "", " ", "x\nshell touch PWNED", "a & b", "$(reboot)", "#", "∞", "a" * 5000, "belt\n", "0.3", "..", "/etc/passwd",
+)
+OTHER_TYPES = (None, True, False, "text", [], [1, 2], {}, {"a": 1}, [[[]]])
+
+
+def _leaves(tree, path=()):
+    """Every (path, value) of a nested mapping/list, leaves and branches alike."""
+    yield path, tree
+    if isinstance(tree, dict):
+        for k, v in tree.items():
+            yield from _leaves(v, path + (k,))
+    elif isinstance(tree, list):
+        for i, v in enumerate(tree):
+            yield from _leaves(v, path + (i,))
+
+
+def _set(tree, path, value):
+    node = tree
+    for p in path[:-1]:
+        node = node[p]
+    node[path[-1]] = value
+
+
+def _delete(tree, path):
+    node = tree
+    for p in path[:-1]:
+        node = node[p]
+    del node[path[-1]]
+
+
+def mutate(data: dict, rng: random.Random) -> tuple[dict, list[str]]:
+    """One to three random changes to a parsed case; returns the mutant and what was done."""
+    out = copy.deepcopy(data)
+    notes = []
+    for _ in range(rng.choice((1, 1, 1, 2, 3))):
+        nodes = [(p, v) for p, v in _leaves(out) if p]
+        numbers = [(p, v) for p, v in nodes if isinstance(v, (int, float)) and not isinstance(v, bool)]
+        path, value = rng.choice(numbers if numbers and rng.random() < 0.7 else nodes)
+        kind = rng.random()
+        if isinstance(value, (int, float)) and not isinstance(value, bool) and kind < 0.75:
+            if rng.random() < 0.6:
+                new = rng.choice(SPECIAL_NUMBERS)
+            else:
+                new = value * rng.choice((-1, 0.5, 2, 10, 100, 1e-3, 1e3, 1.0001, 0.9999)) + rng.choice((0, 0, 1, -1))
+            _set(out, path, new)
+            notes.append(f"{_show(path)}={new!r}")
+        elif kind < 0.85:
+            new = rng.choice(OTHER_TYPES + HOSTILE_STRINGS)
+            _set(out, path, copy.deepcopy(new))
+            notes.append(f"{_show(path)}={new!r:.40}")
+        elif kind < 0.95:
+            _delete(out, path)
+            notes.append(f"del {_show(path)}")
+        else:
+            # A hostile key beside the chosen one (liner names and section keys reach decks and paths).
+            parent = path[:-1]
+            node = out
+            for p in parent:
+                node = node[p]
+            if isinstance(node, dict):
+                key = rng.choice(HOSTILE_STRINGS)
+                node[key] = copy.deepcopy(value)
+                notes.append(f"add key {key!r:.40} under {_show(parent)}")
+    return out, notes
+
+
+def _show(path) -> str:
+    return ".".join(str(p) for p in path) or "<top>"
+
+
+def _absolute_recordings(data: dict, case_path: Path) -> dict:
+    for rec in data.get("recordings") or []:
+        if isinstance(rec, dict) and isinstance(rec.get("file"), str) and rec["file"] and not Path(rec["file"]).is_absolute():
+            rec["file"] = str((case_path.parent / rec["file"]).resolve())
+    return data
+
+
+def crash_site(exc_info) -> str:
+    """``ExceptionType at file:line`` of the innermost frame inside chutecli."""
+    tb = traceback.extract_tb(exc_info[2])
+    ours = [f for f in tb if "chutecli" in f.filename] or tb
+    f = ours[-1] if ours else None
+    where = f"{Path(f.filename).relative_to(ROOT) if ROOT in Path(f.filename).parents else f.filename}:{f.lineno}" if f else "?"
+    return f"{exc_info[0].__name__} at {where}"
+
+
+class Campaign:
+    def __init__(self, workdir: Path):
+        self.runner = CliRunner()
+        self.workdir = workdir
+        self.counts: Counter = Counter()
+        self.sites: dict[str, list] = defaultdict(list)
+        self.multiline: list[str] = []
+
+    def run(self, command: str, args: list[str], mutant_notes: list[str]) -> int:
+        result = self.runner.invoke(cli, [command, *args], catch_exceptions=True)
+        code = result.exit_code
+        if result.exception is not None and not isinstance(result.exception, SystemExit):
+            site = crash_site(result.exc_info)
+            self.counts[(command, "bug")] += 1
+            if len(self.sites[site]) < 3:
+                self.sites[site].append((command, mutant_notes, "".join(traceback.format_exception(*result.exc_info))[-1500:]))
+            return -1
+        if code == 0:
+            self.counts[(command, "ok")] += 1
+        elif code == 2:
+            self.counts[(command, "refused")] += 1
+            message = [ln for ln in result.output.strip().splitlines() if ln.strip()]
+            if len(message) != 1 and len(self.multiline) < 10:
+                self.multiline.append(f"{command} {mutant_notes}: {result.output[-400:]!r}")
+        else:
+            self.counts[(command, f"exit {code}")] += 1
+            site = f"exit {code} from {command}: {result.output.strip().splitlines()[-1:]}"
+            if len(self.sites[site]) < 3:
+                self.sites[site].append((command, mutant_notes, result.output[-800:]))
+        return code
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--mutants", type=int, default=1000)
+    parser.add_argument("--seed", type=int, default=12)
+    parser.add_argument("--slow-every", type=int, default=0,
+                        help="also run compare and diagnose on every N-th mutant that check accepts (0: never)")
+    parser.add_argument("--time-limit", type=float, default=0, help="stop after this many seconds (0: no limit)")
+    args = parser.parse_args(argv)
+    rng = random.Random(args.seed)
+    seeds = {name: yaml.safe_load((ROOT / name).read_text()) for name in SEED_CASES}
+    t0 = time.perf_counter()
+    accepted = 0
+    with tempfile.TemporaryDirectory(prefix="chute_fuzz_") as tmp:
+        campaign = Campaign(Path(tmp))
+        done = 0
+        for i in range(args.mutants):
+            if args.time_limit and time.perf_counter() - t0 > args.time_limit:
+                break
+            name = rng.choice(SEED_CASES)
+            mutant, notes = mutate(_absolute_recordings(copy.deepcopy(seeds[name]), ROOT / name), rng)
+            path = Path(tmp) / f"m{i}.yaml"
+            try:
+                path.write_text(yaml.safe_dump(mutant, allow_unicode=True))
+            except (yaml.YAMLError, ValueError):
+                continue
+            done += 1
+            notes = [name] + notes
+            if campaign.run("check", [str(path)], notes) != 0:
+                continue
+            accepted += 1
+            campaign.run("flow", [str(path), "--out", f"{tmp}/out_flow"], notes)
+            campaign.run("trajectory", [str(path), "--out", f"{tmp}/out_traj"], notes)
+            if args.slow_every and accepted % args.slow_every == 0:
+                campaign.run("compare", [str(path), "--out", f"{tmp}/out_cmp"], notes)
+                campaign.run("diagnose", [str(path), "--out", f"{tmp}/out_diag"], notes)
+            if (i + 1) % 500 == 0:
+                print(f"{i + 1} mutants, {time.perf_counter() - t0:.0f} s", file=sys.stderr, flush=True)
+    elapsed = time.perf_counter() - t0
+    print(f"mutants: {done} (seed {args.seed}), accepted by check: {accepted}, {elapsed:.0f} s")
+    for (command, outcome), n in sorted(campaign.counts.items()):
+        print(f"  {command:10s} {outcome:8s} {n}")
+    bugs = sum(n for (c, o), n in campaign.counts.items() if o not in ("ok", "refused"))
+    print(f"uncaught exceptions or unexpected exit statuses: {bugs}; distinct sites: {len(campaign.sites)}")
+    for site, examples in campaign.sites.items():
+        print(f"\n=== {site} ({len(examples)} shown)")
+        for command, notes, text in examples[:1]:
+            print(f"  {command} {notes}\n{text}")
+    if campaign.multiline:
+        print("\nrefusals not on one line:")
+        for m in campaign.multiline:
+            print("  " + m)
+    return 1 if bugs or campaign.multiline else 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
