@@ -22,6 +22,7 @@ meaning of Chute Maven's parameter from its definition in the paper; LIGGGHTS'
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
@@ -53,27 +54,69 @@ INSERT_OFFSET_M = 0.1
 THERMO_PER_S = 100
 
 # --------------------------------------------------------------------------- filters
-def fmt(value: Any) -> str:
+# One rule for everything written into a deck.  A value reaches the text either
+# through one of the filters below, which return :class:`DeckText` (a number as
+# LIGGGHTS reads it, a contact table, comment text with everything LIGGGHTS would
+# act on removed), or as plain text, which :func:`deck_value` (the environment's
+# ``finalize``) lets through only when it is words of identifier characters: no line
+# break, ``&`` (line continuation), ``$`` (variable expansion), ``#``, quote or ``;``
+# can start, continue or change a command.  The loader refuses such names in a case
+# first (liner names are identifiers); this is the second line, at render time.
+
+#: Plain text allowed in a deck: names, numbers, paths and keywords separated by spaces.
+DECK_WORDS = re.compile(r"[A-Za-z0-9_.+\-/* ]*")
+#: Removed from comment text: line breaks and what LIGGGHTS expands or joins even in a comment.
+_COMMENT_UNSAFE = re.compile(r"[$&\"'\\]")
+
+
+class DeckText(str):
+    """Text made deck-safe by one of the deck's filters."""
+
+
+def fmt(value: Any) -> DeckText:
     """A number as LIGGGHTS reads it: 9 significant digits, no trailing noise."""
     if isinstance(value, (bool, np.bool_)):
         raise TypeError("booleans have no LIGGGHTS number form")
     if isinstance(value, (int, np.integer)):
-        return str(int(value))
+        return DeckText(int(value))
     v = float(value)
     if not math.isfinite(v):
         raise ValueError(f"cannot write {v!r} into a deck")
-    return f"{v:.9g}"
+    return DeckText(f"{v:.9g}")
 
 
-def lmp_matrix(matrix) -> str:
+def lmp_matrix(matrix) -> DeckText:
     """A square per-type-pair table as continued deck lines, one row per line."""
     rows = [" ".join(fmt(v) for v in row) for row in np.asarray(matrix, dtype=float)]
-    return " &\n".join("    " + r for r in rows)
+    return DeckText(" &\n".join("    " + r for r in rows))
 
 
-def lmp_comment(text: str) -> str:
-    """Text safe inside a deck comment (no line breaks, no variable expansion)."""
-    return " ".join(str(text).split()).replace("$", "")
+def lmp_comment(text: Any) -> DeckText:
+    """Text safe inside a deck comment: one line, no ``$``, ``&``, quotes or backslashes."""
+    printable = "".join(ch if ch.isprintable() else " " for ch in str(text))
+    return DeckText(" ".join(_COMMENT_UNSAFE.sub("", printable).split()))
+
+
+def deck_value(value: Any) -> str:
+    """The environment's ``finalize``: what a ``{{ ... }}`` may put into a deck.
+
+    Raises
+    ------
+    ValueError
+        For plain text that is not deck words (see :data:`DECK_WORDS`): a name that
+        got past the loader must not reach the engine.
+    """
+    if isinstance(value, DeckText):
+        return value
+    if type(value) is jinja2.Undefined:  # noqa: E721 - an ``x if cond`` without else; StrictUndefined still raises
+        return ""
+    if isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, (bool, np.bool_)):
+        return fmt(value)
+    text = str(value)
+    if not DECK_WORDS.fullmatch(text):
+        raise ValueError(f"refusing to write {text!r} into a LIGGGHTS deck: expected names, numbers and paths "
+                         "(letters, digits, _ . + - / * and spaces)")
+    return text
 
 
 def environment() -> jinja2.Environment:
@@ -84,7 +127,8 @@ def environment() -> jinja2.Environment:
         lstrip_blocks=True,
         undefined=jinja2.StrictUndefined,
         keep_trailing_newline=True,
-        autoescape=False,  # a LIGGGHTS deck, not HTML
+        autoescape=False,  # a LIGGGHTS deck, not HTML: deck_value is its escaping
+        finalize=deck_value,
     )
     env.filters.update(fmt=fmt, lmp_matrix=lmp_matrix, lmp_comment=lmp_comment)
     return env
