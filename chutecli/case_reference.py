@@ -1,9 +1,10 @@
 """The case-file reference, generated from the pydantic model in :mod:`chutecli.spec.model`.
 
 Walks :class:`~chutecli.spec.model.Case` field by field and writes one Markdown table per
-section: key path, type, default, bounds and description.  Descriptions come from a field's
-``description`` when it has one, else from the ``#:`` comment lines above it in the model's
-source (the attribute-comment convention the model uses), so the reference cannot drift
+section: key path, type, default, bounds and description.  Descriptions come from the
+``#:`` comment lines above a field in the model's source and from its ``description``
+(which, for a bounded number, says why the bounds are what they are), following the
+attribute-comment convention the model uses, so the reference cannot drift
 from the code.  The documentation site's build calls :func:`case_reference_markdown`
 (``docs/hooks/reference.py``).
 """
@@ -164,6 +165,11 @@ def _path_below(path: str, annotation) -> str:
     return f"{path}[]" if inner is list else f"{path}.<name>" if inner is dict else path
 
 
+def _description(comment: str, description: str | None) -> str:
+    """The ``#:`` comment, then the field's description (for a bounded number: why the bounds)."""
+    return "; ".join(part for part in (comment, description) if part)
+
+
 def case_keys(model: type[BaseModel] = Case, prefix: str = "") -> list[tuple[str, type[BaseModel], list[KeyDoc]]]:
     """Every section of the case file with its keys, in the model's order, nested sections after."""
     comments = _attribute_comments(model)
@@ -182,7 +188,7 @@ def case_keys(model: type[BaseModel] = Case, prefix: str = "") -> list[tuple[str
         if optional and not field.is_required():
             type_name += " or none"
         keys.append(KeyDoc(path, type_name, "" if section else unit_of(name), _default(field),
-                           _bounds(constraints), field.description or comments.get(name, "")))
+                           _bounds(constraints), _description(comments.get(name, ""), field.description)))
     return [(prefix.rstrip(".") or "(top level)", model, keys)] + nested
 
 
