@@ -186,6 +186,7 @@ def build_observations(ops: list[OperatingPointData]) -> tuple[pd.DataFrame, lis
     for op in ops:
         frames = []
         for rec in op.recorded:
+            notes.extend(getattr(rec, "notes", ()))  # what the recordings reader dropped, and why
             if isinstance(rec.data, VelocityTable):
                 if getattr(op.case, rec.zone, None) is None:
                     notes.append(f"{op.label}: {rec.label} is a {rec.zone} recording but the case has no {rec.zone}")

@@ -301,7 +301,7 @@ def diagnose(cases: tuple[Path, ...], out: Path, dem_dirs: tuple[str, ...], effe
     from chutecli.report.diagnosis import diagnosis_plots, diagnosis_section, write_diagnosis
     from chutecli.report.html import write_report
     from chutecli.spec.loader import load_case
-    from chutecli.spec.recordings import load_recordings
+    from chutecli.spec.recordings import check_diagnosable, load_recordings
 
     unknown = [e for e in effects if e not in EFFECTS]
     if unknown:
@@ -310,6 +310,8 @@ def diagnose(cases: tuple[Path, ...], out: Path, dem_dirs: tuple[str, ...], effe
         raise click.UsageError(f"--dem is given {len(dem_dirs)} time(s) for {len(cases)} case(s): give it once per case")
     loaded = [load_case(c) for c in cases]
     recordings = [load_recordings(c) for c in loaded]
+    for recs in recordings:
+        check_diagnosable(recs)
     dems = [read_dem_results(Path(d)) for d in dem_dirs] or [None] * len(loaded)
     ops = operating_points(loaded, recordings, dems)
     result = run_diagnosis(ops, list(effects) or None)

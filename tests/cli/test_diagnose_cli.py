@@ -88,3 +88,15 @@ def test_reads_only_the_case_and_its_recordings(drag_case, tmp_path):
     assert not any(p.endswith("truth.json") for p in opened)
     # and nothing from the project's own cases or results is consulted
     assert not any("/cases/" in p and not p.startswith(str(folder)) for p in opened)
+
+
+def test_diagnose_refuses_a_single_bin_in_one_line(paper_case_dict, write_case, tmp_path):
+    """One bin cannot be told from the rig's scatter: exit 2, one line, nothing written."""
+    (tmp_path / "recordings" / "one.csv").write_text("theta_deg,v_avg_mps,v_min_mps,v_max_mps,n\n45,2.2,1.66,2.66,14\n")
+    data = dict(paper_case_dict, recordings=[{"zone": "hood", "file": "recordings/one.csv"}])
+    out = tmp_path / "out"
+    res = CliRunner().invoke(cli, ["diagnose", str(write_case(data)), "--out", str(out)])
+    assert res.exit_code == 2, res.output
+    lines = res.output.strip().splitlines()
+    assert len(lines) == 1 and "zone hood: 1 usable bin(s)" in lines[0]
+    assert not out.exists()
