@@ -10,10 +10,17 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from chutecli.geometry.arcs import arc_point  # noqa: E402
-from chutecli.tables import Envelope, VelocityTable  # noqa: E402
+from chutecli.geometry.arcs import arc_point, first_impact  # noqa: E402
+from chutecli.tables import VelocityTable  # noqa: E402
 
 _STYLE = {"dpi": 130}
+
+
+#: Colours of the transfer's parts; hood and spoon differ so a reader tells them apart at a glance.
+SURFACE_COLOURS = {"hood": "#8c564b", "spoon": "#2a9d8f"}
+#: Trajectory methods are drawn by family (one colour and one legend entry each), since most
+#: of their curves lie within millimetres of each other; the family is whether air drag acts.
+METHOD_FAMILIES = {False: ("classic methods, vacuum", "tab:blue"), True: ("with air drag (Korzen)", "tab:orange")}
 
 
 def draw_transfer(ax, case, *, belt_length_m: float = 0.5) -> None:
@@ -33,41 +40,76 @@ def draw_transfer(ax, case, *, belt_length_m: float = 0.5) -> None:
             continue
         th = np.linspace(arc.theta_start_deg, arc.theta_end_deg, 200)
         x, z = arc_point(kind, arc.centre_m, arc.radius_m, th).T
-        ax.plot(x, z, color="tab:brown", lw=3, solid_capstyle="butt", label=kind, zorder=2)
+        ax.plot(x, z, color=SURFACE_COLOURS[kind], lw=3.5, solid_capstyle="butt", label=kind, zorder=4)
     rc = case.receiving_conveyor
     if rc is not None:
-        xmin, xmax = ax.get_xlim()
         ax.axhline(rc.surface_z_m, color="0.2", lw=2, zorder=1)
+
+
+def until_surface(case, x: np.ndarray, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """A free-flight path up to where it first meets the hood or the spoon (the whole path if neither).
+
+    A free flight stops at the first surface: drawn on, it would pass through the hood.
+    """
+    cut = (x.size, 0.0)
+    for kind in ("hood", "spoon"):
+        arc = getattr(case, kind)
+        if arc is None:
+            continue
+        hit = first_impact(kind, arc.centre_m, arc.radius_m, (arc.theta_start_deg, arc.theta_end_deg), x, z)
+        if hit.index >= 0 and (hit.index, hit.fraction) < cut:
+            cut = (hit.index, hit.fraction)
+    i, f = cut
+    if i >= x.size - 1:
+        return x, z
+    xe, ze = x[i] + f * (x[i + 1] - x[i]), z[i] + f * (z[i + 1] - z[i])
+    return np.r_[x[: i + 1], xe], np.r_[z[: i + 1], ze]
+
+
+def draw_method_families(ax, case, methods) -> None:
+    """Every applicable method's lower (solid) and upper (dashed) stream, one colour per family,
+    each path ending where it meets a surface; one legend entry per family and stream."""
+    members: dict[bool, list[str]] = {}
+    for res in methods:
+        if not res.applicable:
+            continue
+        label, colour = METHOD_FAMILIES[bool(res.drag)]
+        first = bool(res.drag) not in members
+        members.setdefault(bool(res.drag), []).append(res.label)
+        for stream, style in (("lower", "-"), ("upper", "--")):
+            if stream in res.paths:
+                x, z = until_surface(case, *(np.asarray(a, dtype=float) for a in res.paths[stream]))
+                ax.plot(x, z, style, color=colour, lw=1.0, alpha=0.8, zorder=2,
+                        label=f"{label}: {stream} streams" if first else None)
 
 
 def finish_transfer_axes(fig, ax, case, note: str) -> None:
     """Title, labels, equal aspect and legend of a drawing in the pulley frame."""
     fc = case.feed_conveyor
-    ax.set_title(f"{case.name}\nbelt {fc.belt_speed_mps:g} m/s, {fc.feed_rate_tph:g} t/h; {note}")
+    ax.set_title(f"{case.name}\nbelt {fc.belt_speed_mps:g} m/s, {fc.feed_rate_tph:g} t/h; {note}", fontsize=10)
     ax.set_xlabel("x from pulley centre [m]")
     ax.set_ylabel("z from pulley centre [m]")
     ax.set_aspect("equal", adjustable="datalim")
     ax.grid(True, lw=0.3)
-    ax.legend(fontsize=6, ncol=2, loc="lower left")
+    entries = len(ax.get_legend_handles_labels()[1])
+    ax.legend(fontsize=8, loc="lower left", framealpha=0.9, ncol=2 if entries > 8 else 1)
     fig.tight_layout()
 
 
 def plot_trajectories(study, path: Path) -> None:
-    """All methods' lower and upper streams, like the paper's Figure 8."""
+    """Every method's lower and upper stream, each in its own colour, like the paper's Figure 8
+    (the report groups them by family instead; here telling the methods apart is the point)."""
     fig, ax = plt.subplots(figsize=(9, 7))
     draw_transfer(ax, study.case)
     cmap = plt.get_cmap("tab10")
-    for i, (name, res) in enumerate(study.methods.items()):
-        if not res.applicable:
-            continue
-        color = cmap(i % 10)
+    for i, res in enumerate(r for r in study.methods.values() if r.applicable):
         for stream, style in (("lower", "-"), ("upper", "--")):
             if stream in res.paths:
-                x, z = res.paths[stream]
-                ax.plot(x, z, style, color=color, lw=1.3, label=f"{res.label} ({stream})")
+                x, z = until_surface(study.case, *(np.asarray(a, dtype=float) for a in res.paths[stream]))
+                ax.plot(x, z, style, color=cmap(i % 10), lw=1.3, label=res.label if stream == "lower" else None)
     for env in study.envelopes:
         ax.fill_between(env.x_m, env.z_lower_m, env.z_upper_m, color="k", alpha=0.15, label=f"recorded: {Path(env.source).name}")
-    finish_transfer_axes(fig, ax, study.case, "dashed: upper stream")
+    finish_transfer_axes(fig, ax, study.case, "solid: lower streams, dashed: upper streams")
     fig.savefig(path, format="png", **_STYLE)
     plt.close(fig)
 
@@ -106,7 +148,3 @@ def plot_flow(result, recordings, path: Path) -> None:
     fig.tight_layout()
     fig.savefig(path, format="png", **_STYLE)
     plt.close(fig)
-
-
-def plot_envelope(ax, env: Envelope, **kw) -> None:
-    ax.fill_between(env.x_m, env.z_lower_m, env.z_upper_m, **kw)

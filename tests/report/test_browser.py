@@ -3,7 +3,9 @@ errors, every plot loaded, and a screenshot that is not a blank page."""
 
 from __future__ import annotations
 
+import os
 import re
+import shutil
 import subprocess
 from pathlib import Path
 
@@ -70,3 +72,74 @@ def test_diagnosis_report_shows_its_section_and_every_plot(tmp_path):
     assert body and 'data-plots="ok"' in body.group(0)
     assert 'id="diagnosis"' in page.stdout and "Diagnosis: verdict air_drag" in page.stdout
     assert page.stdout.count("<img ") == len(list(out.glob("*.png")))
+
+
+# Written into a copy of the report: after the page has loaded, the positions of the elements
+# the first screen must show, in CSS pixels of the 1280 x 800 window.
+MEASURE = """<script>
+window.addEventListener("load", function () {
+  var out = {};
+  ["verdict", "exit-table", "lead-plot", "diagnosis-verdict"].forEach(function (id) {
+    var el = document.getElementById(id);
+    if (el) { var r = el.getBoundingClientRect(); out[id] = [r.left, r.top, r.right, r.bottom]; }
+  });
+  var img = document.querySelector("#lead-plot img");
+  if (img) { out.lead_image = [img.naturalWidth, img.getBoundingClientRect().width]; }
+  out.viewport = [window.innerWidth, window.innerHeight];
+  document.body.setAttribute("data-layout", JSON.stringify(out));
+});
+</script>"""
+FIRST_SCREEN = (1280, 800)
+
+
+def first_screen_layout(tmp_path: Path, report_html: Path) -> dict:
+    import html as html_lib
+    import json
+
+    probe = report_html.parent / "layout_probe.html"  # beside the report: same relative context
+    probe.write_text(report_html.read_text().replace("</body>", MEASURE + "</body>"))
+    try:
+        res = chromium(tmp_path, probe.as_uri(), "--dump-dom", f"--window-size={FIRST_SCREEN[0]},{FIRST_SCREEN[1]}")
+    finally:
+        probe.unlink()
+    assert res.returncode == 0, res.stderr[-2000:]
+    found = re.search(r'data-layout="([^"]*)"', res.stdout)
+    assert found, "the layout probe did not run"
+    return json.loads(html_lib.unescape(found.group(1)))
+
+
+def inside_first_screen(box, layout) -> bool:
+    """Wholly inside the window's viewport (headless Chromium's is the window less its frame:
+    657 px high for an 800 px window, stricter than the screen it stands for)."""
+    left, top, right, bottom = box
+    width, height = layout["viewport"]
+    return left >= 0 and top >= 0 and right <= width and bottom <= height
+
+
+def test_first_screen_shows_the_answer_and_a_plot(report, tmp_path):
+    """At 1280 x 800 the exit-velocity answer and the first velocity plot are both wholly in view,
+    the plot side by side with the answer and drawn at a readable size (at least 500 px wide);
+    and a screenshot of that screen is written (looked at by hand when the layout changes)."""
+    layout = first_screen_layout(tmp_path, report / "report.html")
+    assert layout["viewport"][0] == FIRST_SCREEN[0] and 600 <= layout["viewport"][1] <= FIRST_SCREEN[1]
+    assert inside_first_screen(layout["exit-table"], layout), layout
+    assert inside_first_screen(layout["lead-plot"], layout), layout
+    assert layout["verdict"][1] < FIRST_SCREEN[1] / 4  # the answer starts near the top
+    assert layout["lead_image"][1] >= 500
+    assert layout["lead-plot"][0] >= layout["exit-table"][2]  # beside the table, not under it
+    shot = tmp_path / "first_screen.png"
+    res = chromium(tmp_path, (report / "report.html").as_uri(), f"--screenshot={shot}",
+                   f"--window-size={FIRST_SCREEN[0]},{FIRST_SCREEN[1]}")
+    assert res.returncode == 0 and shot.read_bytes()[:8] == PNG_MAGIC
+    if os.environ.get("CHUTE_KEEP_SCREENSHOT"):
+        shutil.copy(shot, os.environ["CHUTE_KEEP_SCREENSHOT"])
+
+
+def test_diagnosis_verdict_is_on_the_first_screen(tmp_path):
+    out = tmp_path / "diag"
+    res = CliRunner().invoke(cli, ["diagnose", str(HOOD_5TPH), "--out", str(out), "--effect", "air_drag"],
+                             catch_exceptions=False)
+    assert res.exit_code == 0, res.output
+    layout = first_screen_layout(tmp_path, out / "report.html")
+    assert inside_first_screen(layout["diagnosis-verdict"], layout), layout
+    assert inside_first_screen(layout["lead-plot"], layout), layout

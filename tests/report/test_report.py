@@ -55,7 +55,7 @@ def test_outputs_and_summary_numbers(hood_report):
     assert row["exit_error_pct"] == pytest.approx(8.8, abs=0.15)  # the paper's +8.8 % (see test_comparison)
     csv_row = table[(table.case == row["case"]) & (table.method == row["method"])].iloc[0]
     assert csv_row.exit_error_pct == pytest.approx(row["exit_error_pct"], rel=1e-5)  # CSV keeps 6 digits
-    assert f"{row['exit_error_pct']:.3g}" in html  # and the report shows it
+    assert f"{row['exit_error_pct']:+.1f}" in html  # and the report shows it, to a tenth of a percent
     checks = {c["name"] for c in summary["cases"][0]["checks"]}
     assert {"exit_vs_belt_speed", "hood_thin_stream", "hood_stall", "spoon_bounce"} <= checks
     assert "range-based estimate" in html and "range/4" in html
