@@ -40,9 +40,18 @@ def test_case_reference_lists_every_key_with_its_bounds():
     assert top == set(Case.model_fields)
     hood = {key.path: key for _, model, keys in sections if model is Hood for key in keys}
     assert set(hood) == {f"hood.{name}" for name in Hood.model_fields}
-    assert hood["hood.radius_m"].bounds == "> 0" and hood["hood.radius_m"].unit == "m"
-    assert hood["hood.radius_m"].default == "required"
-    assert hood["hood.theta_start_deg"].bounds == "≥ -10, ≤ 180"
+    # the bounds shown are the ones pydantic's own JSON schema states, for every numeric key
+    schema = Hood.model_json_schema()["properties"]
+    # (pydantic writes strict fields' bounds as gt/ge/lt/le, plain ones as JSON-schema words)
+    symbols = {"exclusiveMinimum": ">", "minimum": "≥", "exclusiveMaximum": "<", "maximum": "≤",
+               "gt": ">", "ge": "≥", "lt": "<", "le": "≤"}
+    for name, prop in schema.items():
+        prop = next((p for p in prop.get("anyOf", [prop]) if p.get("type") == "number"), prop)
+        if prop.get("type") == "number":
+            expected = ", ".join(f"{symbols[k]} {prop[k]:g}" for k in symbols if k in prop)
+            shown = hood[f"hood.{name}"].bounds
+            assert expected and sorted(shown.split(", ")) == sorted(expected.split(", ")), (name, shown, expected)
+    assert hood["hood.radius_m"].unit == "m" and hood["hood.radius_m"].default == "required"
     text = case_reference_markdown()
     assert "`spoon.converging.exit_width_m`" in text and "`recordings[].zone`" in text
 
