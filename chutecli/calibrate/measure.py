@@ -60,7 +60,6 @@ QUANTITIES = {
     "slump": ("heap_diameter_m", "heap_height_m", "heap_time_s"),
     "hopper": ("heap_diameter_m", "heap_height_m", "heap_time_s", "discharge_time_s"),
 }
-UNITS = {"heap_diameter_m": "m", "heap_height_m": "m", "heap_time_s": "s", "discharge_time_s": "s"}
 
 
 # --------------------------------------------------------------------------- pure measures

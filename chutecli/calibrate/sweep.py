@@ -51,8 +51,6 @@ JOBS = "jobs.txt"
 SLURM = "slurm_array.sh"
 ZONES = ("hood", "spoon")
 _SAFE = re.compile(r"[^A-Za-z0-9_.-]+")
-#: Outputs of every run, per zone (the paper's Table 3 study reads the hood's exit).
-ZONE_OUTPUTS = ("entry_theta_deg", "entry_v_mps", "exit_theta_deg", "exit_v_mps")
 
 
 # --------------------------------------------------------------------------- designs

@@ -38,7 +38,7 @@ from chutecli.dem.timestep import MAX_RAYLEIGH_FRACTION, plan_timestep
 from chutecli.errors import CaseError
 from chutecli.geometry.mesh import TriMesh
 from chutecli.geometry.transfer import domain_bounds, transfer_meshes
-from chutecli.predict.trajectory import burden, material_terminal_velocity
+from chutecli.predict.trajectory import burden, free_stream_reach_m, material_terminal_velocity
 from chutecli.spec.model import Case
 
 #: Neighbour skin as a share of the largest particle radius.
@@ -312,7 +312,7 @@ def _next_prime_seed(n: int) -> int:
 
 def render_deck(case: Case, *, n_procs: int = 1) -> tuple[str, dict[str, TriMesh], dict[str, Any]]:
     """The deck text, all meshes (geometry, insertion face, sink) and the context used."""
-    meshes = transfer_meshes(case)
+    meshes = transfer_meshes(case, free_stream_reach_m=free_stream_reach_m(case))
     ctx = deck_context(case, meshes, n_procs=n_procs)
     text = environment().get_template("transfer.lmp.j2").render(**{k: v for k, v in ctx.items() if not k.startswith("_")})
     return text, {**meshes, **ctx["_aux_meshes"]}, ctx

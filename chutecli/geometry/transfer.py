@@ -185,16 +185,8 @@ def _pulley(case: Case) -> TriMesh:
     return orient_facets(mesh, outward)
 
 
-def _landing_x(case: Case, z_m: float) -> float:
-    """Farthest x at which the drag-free lower, centroid or upper stream reaches level z."""
-    from chutecli.physics.trajectory_methods import compute_trajectories
-    from chutecli.predict.trajectory import operating_point
-
-    paths = compute_trajectories("cema_6", operating_point(case), z_m)
-    return max(float(np.max(x)) for x, _ in paths.values())
-
-
-def _receiving_belt(case: Case, exits: dict[str, NDArray[np.float64]], upstream_x_m: float) -> TriMesh:
+def _receiving_belt(case: Case, exits: dict[str, NDArray[np.float64]], upstream_x_m: float,
+                    free_stream_reach_m: float | None) -> TriMesh:
     """The receiving belt runs under the whole transfer, from ``upstream_x_m`` to
     ``receiving_length_m`` past where the stream leaves the last surface, so that
     material spilt past the spoon lands on it as it would on the rig."""
@@ -206,7 +198,9 @@ def _receiving_belt(case: Case, exits: dict[str, NDArray[np.float64]], upstream_
         x_pivot = float(exits["hood"][0])
     else:
         # No chute: the belt must reach past where the free stream lands.
-        x_pivot = max(RECEIVING_PULLEY_OFFSET_M, _landing_x(case, rc.surface_z_m))
+        if free_stream_reach_m is None:
+            raise ValueError("a transfer without hood or spoon needs free_stream_reach_m to size its receiving belt")
+        x_pivot = max(RECEIVING_PULLEY_OFFSET_M, free_stream_reach_m)
     x_start = min(x_pivot, upstream_x_m)
     alpha = math.radians(rc.inclination_deg)
     d = np.array([math.cos(alpha), math.sin(alpha)])
@@ -218,13 +212,19 @@ def _receiving_belt(case: Case, exits: dict[str, NDArray[np.float64]], upstream_
     return orient_facets(mesh, (0.0, 0.0, 1.0))
 
 
-def transfer_meshes(case: Case) -> dict[str, TriMesh]:
+def transfer_meshes(case: Case, *, free_stream_reach_m: float | None = None) -> dict[str, TriMesh]:
     """Every surface of the transfer's DEM model, keyed by mesh name (see the module doc).
+
+    ``free_stream_reach_m`` is where the free stream lands on the receiving belt [m]
+    (:func:`chutecli.predict.trajectory.free_stream_reach_m`); only a transfer without hood
+    and spoon needs it, to make its receiving belt long enough.  It is passed in, not computed,
+    so that geometry stays below the prediction layer.
 
     Raises
     ------
     ValueError
-        If a side wall is at least as high as its arc's radius.
+        If a side wall is at least as high as its arc's radius, or ``free_stream_reach_m`` is
+        missing where it is needed.
     """
     meshes: dict[str, TriMesh] = {"feed_belt": _feed_belt(case), "pulley": _pulley(case)}
     exits: dict[str, NDArray[np.float64]] = {}
@@ -239,7 +239,7 @@ def transfer_meshes(case: Case) -> dict[str, TriMesh]:
     if case.receiving_conveyor is not None:
         chute_x = [m.bounds[0][0] for k, m in meshes.items() if k not in ("feed_belt", "pulley")]
         upstream = min(chute_x) - RECEIVING_UPSTREAM_M if chute_x else RECEIVING_PULLEY_OFFSET_M
-        meshes["receiving_belt"] = _receiving_belt(case, exits, upstream)
+        meshes["receiving_belt"] = _receiving_belt(case, exits, upstream, free_stream_reach_m)
     for name, mesh in meshes.items():
         assert MESH_NAME.match(name) and mesh.name == name, name
     return meshes

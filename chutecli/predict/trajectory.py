@@ -133,6 +133,20 @@ def stream_launch(case: Case, stream: str = "centroid") -> tuple[float, float, f
     return stream_launches(case)[stream]
 
 
+#: The method whose drag-free streams size the DEM model's receiving belt when there is no
+#: chute: CEMA 6th edition (rigid rotation of the burden's layers, the widest of the vacuum throws).
+REACH_METHOD = "cema_6"
+
+
+def free_stream_reach_m(case: Case) -> Optional[float]:
+    """Farthest x [m] at which the drag-free lower, centroid or upper stream (:data:`REACH_METHOD`)
+    falls to the receiving belt's surface; None without a receiving belt."""
+    if case.receiving_conveyor is None:
+        return None
+    paths = compute_trajectories(REACH_METHOD, operating_point(case), case.receiving_conveyor.surface_z_m)
+    return max(float(np.max(x)) for x, _ in paths.values())
+
+
 def z_end(case: Case) -> float:
     if case.trajectory.z_end_m is not None:
         return case.trajectory.z_end_m

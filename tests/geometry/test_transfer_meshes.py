@@ -31,6 +31,7 @@ from chutecli.geometry.transfer import (
     transfer_meshes,
 )
 from chutecli.physics.chute_flow import arc_point, converging_width, flow_direction
+from chutecli.predict.trajectory import free_stream_reach_m
 from chutecli.spec.loader import case_from_mapping, load_case
 
 from .test_mesh import parse_vtk
@@ -396,7 +397,9 @@ def test_receiving_belt_start_without_spoon_or_hood():
     x_hood = min(m["hood"].bounds[0][0], m["hood_sides"].bounds[0][0])
     assert m["receiving_belt"].bounds[0][0] == pytest.approx(x_hood - 0.3, abs=POS)
     bare = edited(TRAJECTORY, receiving_conveyor={"belt_speed_mps": 5, "surface_z_m": -1.3, "liner": "belt"})
-    rb = transfer_meshes(bare)["receiving_belt"]
+    with pytest.raises(ValueError, match="free_stream_reach_m"):
+        transfer_meshes(bare)  # geometry does not predict where the stream lands: the caller says
+    rb = transfer_meshes(bare, free_stream_reach_m=free_stream_reach_m(bare))["receiving_belt"]
     assert rb.bounds[0][0] == pytest.approx(0.2, abs=POS)
     # with no chute the belt reaches receiving_length past where the free stream lands
     from chutecli.predict.trajectory import study_trajectories
