@@ -806,60 +806,142 @@ def arc_flow(
     >>> r.ended, round(r.end_speed_mps, 6), r.exit_angle_deg
     ('exit', 6.767225, 90.0)
     """
-    sign = _kind_sign(kind)
-    radius = _positive("radius_m", radius_m)
-    th_in = float(_angles("theta_in_deg", theta_in_deg))
-    th_out = float(_angles("theta_out_deg", theta_out_deg))
-    if kind == "hood" and not th_out < th_in:
-        raise ValueError("hood flow runs towards decreasing theta: need theta_out_deg < theta_in_deg")
-    if kind == "spoon" and not th_out > th_in:
-        raise ValueError("spoon flow runs towards increasing theta: need theta_out_deg > theta_in_deg")
-    v_in = _positive("v_in_mps", v_in_mps)
-    if v_in <= STALL_SPEED_MPS:
-        raise ValueError(f"v_in_mps must exceed STALL_SPEED_MPS = {STALL_SPEED_MPS} m/s")
-    mu_w = _non_negative("wall_friction", wall_friction)
-    kv = _non_negative("k_v", k_v)
-    q = _non_negative("mass_flow_kgs", mass_flow_kgs)
-    rho = _positive("bulk_density_kgm3", bulk_density_kgm3)
-    g = _positive("g", g)
-    drag = 0.0
-    if terminal_velocity_mps is not None:
-        drag = 1.0 / _positive("terminal_velocity_mps", terminal_velocity_mps) ** 2
-    sigma_a = _non_negative("adhesive_stress_pa", adhesive_stress_pa)
-    if sigma_a > 0.0 and q <= 0.0:
-        raise ValueError("adhesive_stress_pa > 0 needs mass_flow_kgs > 0 (the stream depth)")
-    # adhesive pull per unit mass over speed: sigma_a / (rho_b H v) = sigma_a B / Q_m
-    adhesion_per_v = (lambda b: sigma_a * b / q) if sigma_a > 0.0 else (lambda b: 0.0)
-    width = _width_function(width_m)
-    mu_of = _mu_function(mu_w, kv, q, rho, equivalent_friction)
+    arc = _ArcSetting.validated(
+        kind, radius_m, theta_in_deg, theta_out_deg, v_in_mps, wall_friction, k_v, mass_flow_kgs,
+        bulk_density_kgm3, width_m, equivalent_friction, terminal_velocity_mps, adhesive_stress_pa, g,
+    )
     theta_extra = np.empty(0)
     if theta_eval_deg is not None:
         theta_extra = np.atleast_1d(_angles("theta_eval_deg", theta_eval_deg)).ravel()
+    run = _integrate_arc(arc, enforce_contact)
+    theta = _output_angles(arc, run.end_theta_deg, theta_extra)
+    v = _speed_on_path(run.u_of_theta_rad, theta, arc.theta_in_deg, run.end_theta_deg)
+    b = np.array([arc.width(t) for t in theta])
+    v_safe = np.maximum(v, STALL_SPEED_MPS)
+    direction = flow_direction(run.end_theta_deg)
+    tx, tz = float(direction[0]), float(direction[1])
+    return ArcFlow(
+        kind=kind,
+        radius_m=arc.radius_m,
+        theta_in_deg=arc.theta_in_deg,
+        theta_out_deg=arc.theta_out_deg,
+        theta_deg=theta,
+        v_mps=v,
+        depth_m=arc.mass_flow_kgs / (arc.bulk_density_kgm3 * b * v_safe),
+        mu_e=np.array([arc.mu_of(vv, bb) for vv, bb in zip(v_safe, b)]),
+        width_m=b,
+        normal_accel_mps2=v**2 / arc.radius_m - arc.sign * arc.g * np.sin(np.radians(theta)),
+        ended=run.ended,
+        end_theta_deg=run.end_theta_deg,
+        end_speed_mps=_end_speed(arc, run),
+        exit_direction=(tx, tz),
+        exit_angle_deg=math.degrees(math.atan2(-tz, tx)),
+        contact=run.contact_lost_theta_deg is None,
+        contact_lost_theta_deg=run.contact_lost_theta_deg,
+        stalled=run.ended == "stalled",
+        stall_theta_deg=run.stall_theta_deg,
+        _u_of_theta_rad=run.u_of_theta_rad,
+    )
 
-    gR = g * radius
-    u_stall = STALL_SPEED_MPS**2
 
-    def normal(theta: float, u: float) -> float:
-        # wall reaction per unit mass: centripetal need minus gravity's outward pull,
-        # plus the adhesive pull that holds the stream on the liner
-        v = math.sqrt(max(u, u_stall))
-        return u / radius - sign * g * math.sin(theta) + adhesion_per_v(width(math.degrees(theta))) * v
+#: The integrator of :func:`arc_flow` and :func:`straight_flow`: an explicit Runge-Kutta
+#: method of order 8 with dense output, accurate at the tight tolerances above.
+_ODE_METHOD = "DOP853"
+#: Fewest output samples of a flow, entry and end, even when they coincide.
+_MIN_SAMPLES = 2
 
-    def rhs(theta: float, y: NDArray[np.float64]) -> list[float]:
+
+@dataclass(frozen=True)
+class _ArcSetting:
+    """The validated inputs of :func:`arc_flow` and the equations they define."""
+
+    kind: str
+    sign: float  # +1 hood, -1 spoon
+    radius_m: float
+    theta_in_deg: float
+    theta_out_deg: float
+    v_in_mps: float
+    wall_friction: float
+    mass_flow_kgs: float
+    bulk_density_kgm3: float
+    g: float
+    drag_per_u: float  # 1 / v_t^2 [s^2/m^2]; 0 without drag
+    adhesive_stress_pa: float
+    width: Callable[[float], float]
+    mu_of: Callable[[float, float], float]
+
+    @classmethod
+    def validated(cls, kind, radius_m, theta_in_deg, theta_out_deg, v_in_mps, wall_friction, k_v, mass_flow_kgs,
+                  bulk_density_kgm3, width_m, equivalent_friction, terminal_velocity_mps, adhesive_stress_pa,
+                  g) -> "_ArcSetting":
+        sign = _kind_sign(kind)
+        radius = _positive("radius_m", radius_m)
+        th_in = float(_angles("theta_in_deg", theta_in_deg))
+        th_out = float(_angles("theta_out_deg", theta_out_deg))
+        if kind == "hood" and not th_out < th_in:
+            raise ValueError("hood flow runs towards decreasing theta: need theta_out_deg < theta_in_deg")
+        if kind == "spoon" and not th_out > th_in:
+            raise ValueError("spoon flow runs towards increasing theta: need theta_out_deg > theta_in_deg")
+        v_in = _positive("v_in_mps", v_in_mps)
+        if v_in <= STALL_SPEED_MPS:
+            raise ValueError(f"v_in_mps must exceed STALL_SPEED_MPS = {STALL_SPEED_MPS} m/s")
+        mu_w = _non_negative("wall_friction", wall_friction)
+        kv = _non_negative("k_v", k_v)
+        q = _non_negative("mass_flow_kgs", mass_flow_kgs)
+        rho = _positive("bulk_density_kgm3", bulk_density_kgm3)
+        g = _positive("g", g)
+        drag = 0.0
+        if terminal_velocity_mps is not None:
+            drag = 1.0 / _positive("terminal_velocity_mps", terminal_velocity_mps) ** 2
+        sigma_a = _non_negative("adhesive_stress_pa", adhesive_stress_pa)
+        if sigma_a > 0.0 and q <= 0.0:
+            raise ValueError("adhesive_stress_pa > 0 needs mass_flow_kgs > 0 (the stream depth)")
+        return cls(kind, sign, radius, th_in, th_out, v_in, mu_w, q, rho, g, drag, sigma_a,
+                   _width_function(width_m), _mu_function(mu_w, kv, q, rho, equivalent_friction))
+
+    def adhesion_per_v(self, b: float) -> float:
+        """Adhesive pull per unit mass over speed, sigma_a / (rho_b H v) = sigma_a B / Q_m [1/s]."""
+        return self.adhesive_stress_pa * b / self.mass_flow_kgs if self.adhesive_stress_pa > 0.0 else 0.0
+
+    def normal(self, theta: float, u: float) -> float:
+        """Wall reaction per unit mass [m/s^2]: centripetal need minus gravity's outward pull,
+        plus the adhesive pull that holds the stream on the liner."""
+        v = math.sqrt(max(u, STALL_SPEED_MPS**2))
+        return u / self.radius_m - self.sign * self.g * math.sin(theta) + self.adhesion_per_v(self.width(math.degrees(theta))) * v
+
+    def du_dtheta(self, theta: float, y: NDArray[np.float64]) -> list[float]:
+        """The hood or spoon equation in u = v^2 against theta [rad] (see :func:`arc_flow`)."""
         u = y[0]
-        v = math.sqrt(max(u, u_stall))  # the stall event ends the run before u < u_stall
-        b = width(math.degrees(theta))
-        mu = mu_of(v, b)
+        v = math.sqrt(max(u, STALL_SPEED_MPS**2))  # the stall event ends the run before u < u_stall
+        b = self.width(math.degrees(theta))
+        mu = self.mu_of(v, b)
         s, c = math.sin(theta), math.cos(theta)
-        retard = 2.0 * radius * mu_w * adhesion_per_v(b) * v
-        if sign > 0.0:
-            du = 2.0 * mu * u - 2.0 * gR * (c + mu * s) + 2.0 * gR * drag * u + retard
+        gR = self.g * self.radius_m
+        retard = 2.0 * self.radius_m * self.wall_friction * self.adhesion_per_v(b) * v
+        if self.sign > 0.0:
+            du = 2.0 * mu * u - 2.0 * gR * (c + mu * s) + 2.0 * gR * self.drag_per_u * u + retard
         else:
-            du = 2.0 * gR * (c - mu * s) - 2.0 * mu * u - 2.0 * gR * drag * u - retard
+            du = 2.0 * gR * (c - mu * s) - 2.0 * mu * u - 2.0 * gR * self.drag_per_u * u - retard
         return [du]
 
+
+@dataclass(frozen=True)
+class _ArcRun:
+    """How the integration of one arc ended."""
+
+    u_of_theta_rad: Callable[[NDArray[np.float64]], NDArray[np.float64]]
+    end_theta_deg: float
+    ended: Ended
+    contact_lost_theta_deg: float | None
+    stall_theta_deg: float | None
+
+
+def _integrate_arc(arc: _ArcSetting, enforce_contact: bool) -> _ArcRun:
+    """Integrate from the entry until the arc's end, a loss of contact (if enforced) or a stall."""
+    u_stall = STALL_SPEED_MPS**2
+
     def contact_event(theta, y):
-        return normal(theta, y[0])
+        return arc.normal(theta, y[0])
 
     contact_event.terminal = enforce_contact
     contact_event.direction = -1.0
@@ -870,93 +952,51 @@ def arc_flow(
     stall_event.terminal = True
     stall_event.direction = -1.0
 
-    t_in, t_out = math.radians(th_in), math.radians(th_out)
-    u_in = v_in * v_in
-    no_contact_at_entry = normal(t_in, u_in) < 0.0
-
+    t_in, t_out = math.radians(arc.theta_in_deg), math.radians(arc.theta_out_deg)
+    u_in = arc.v_in_mps * arc.v_in_mps
+    no_contact_at_entry = arc.normal(t_in, u_in) < 0.0
     if no_contact_at_entry and enforce_contact:
         # the stream never presses on the surface: nothing to integrate
-        def u_of_theta(t):
-            return np.full(np.shape(t), u_in)
+        return _ArcRun(lambda t: np.full(np.shape(t), u_in), arc.theta_in_deg, "left_surface", arc.theta_in_deg, None)
 
-        th_exit, ended = th_in, "left_surface"
-        contact_lost, stall_theta = th_in, None
+    sol = solve_ivp(arc.du_dtheta, (t_in, t_out), [u_in], method=_ODE_METHOD, rtol=_RTOL, atol=_ATOL,
+                    dense_output=True, events=[contact_event, stall_event])
+    if sol.status < 0:
+        raise RuntimeError(f"arc_flow integration failed: {sol.message}")
+    contact_events, stall_events = sol.t_events
+    contact_lost = None
+    if no_contact_at_entry:
+        contact_lost = arc.theta_in_deg
+    elif contact_events.size:
+        contact_lost = math.degrees(contact_events[0])
+    stall_theta = math.degrees(stall_events[0]) if stall_events.size else None
+    if stall_theta is not None:
+        end, ended = stall_theta, "stalled"
+    elif enforce_contact and contact_lost is not None:
+        end, ended = contact_lost, "left_surface"
     else:
-        sol = solve_ivp(
-            rhs,
-            (t_in, t_out),
-            [u_in],
-            method="DOP853",
-            rtol=_RTOL,
-            atol=_ATOL,
-            dense_output=True,
-            events=[contact_event, stall_event],
-        )
-        if sol.status < 0:
-            raise RuntimeError(f"arc_flow integration failed: {sol.message}")
+        end, ended = arc.theta_out_deg, "exit"
+    return _ArcRun(lambda t: sol.sol(t)[0], end, ended, contact_lost, stall_theta)
 
-        def u_of_theta(t):
-            return sol.sol(t)[0]
 
-        contact_events = sol.t_events[0]
-        stall_events = sol.t_events[1]
-        contact_lost = None
-        if no_contact_at_entry:
-            contact_lost = th_in
-        elif contact_events.size:
-            contact_lost = math.degrees(contact_events[0])
-        stall_theta = math.degrees(stall_events[0]) if stall_events.size else None
-        if stall_theta is not None:
-            th_exit, ended = stall_theta, "stalled"
-        elif enforce_contact and contact_lost is not None:
-            th_exit, ended = contact_lost, "left_surface"
-        else:
-            th_exit, ended = th_out, "exit"
-
-    n = max(2, 1 + math.ceil(abs(th_exit - th_in) / _GRID_STEP_DEG))
-    lo, hi = min(th_in, th_exit), max(th_in, th_exit)
+def _output_angles(arc: _ArcSetting, end_theta_deg: float, theta_extra: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The covered part of the arc every :data:`_GRID_STEP_DEG`, entry and end included, with the
+    extra angles that fall on it; in flow order."""
+    th_in = arc.theta_in_deg
+    n = max(_MIN_SAMPLES, 1 + math.ceil(abs(end_theta_deg - th_in) / _GRID_STEP_DEG))
+    lo, hi = min(th_in, end_theta_deg), max(th_in, end_theta_deg)
     covered = theta_extra[(theta_extra >= lo) & (theta_extra <= hi)]
-    theta_out_grid = np.unique(np.r_[np.linspace(th_in, th_exit, n), covered])
-    if sign > 0.0:
-        theta_out_grid = theta_out_grid[::-1]  # flow order: decreasing theta on a hood
-    v = _speed_on_path(u_of_theta, theta_out_grid, th_in, th_exit)
-    b = np.array([width(t) for t in theta_out_grid])
-    v_safe = np.maximum(v, STALL_SPEED_MPS)
-    depth = q / (rho * b * v_safe)
-    mu_arr = np.array([mu_of(vv, bb) for vv, bb in zip(v_safe, b)])
-    normal_arr = v**2 / radius - sign * g * np.sin(np.radians(theta_out_grid))
+    theta = np.unique(np.r_[np.linspace(th_in, end_theta_deg, n), covered])
+    return theta[::-1] if arc.sign > 0.0 else theta  # flow order: decreasing theta on a hood
 
-    if ended == "stalled":
-        v_exit = 0.0
-    elif ended == "left_surface" and th_exit == th_in:
-        v_exit = v_in
-    else:
-        v_exit = float(np.sqrt(max(float(u_of_theta(math.radians(th_exit))), 0.0)))
-    direction = flow_direction(th_exit)
-    tx, tz = float(direction[0]), float(direction[1])
 
-    return ArcFlow(
-        kind=kind,
-        radius_m=radius,
-        theta_in_deg=th_in,
-        theta_out_deg=th_out,
-        theta_deg=theta_out_grid,
-        v_mps=v,
-        depth_m=depth,
-        mu_e=mu_arr,
-        width_m=b,
-        normal_accel_mps2=normal_arr,
-        ended=ended,
-        end_theta_deg=th_exit,
-        end_speed_mps=v_exit,
-        exit_direction=(tx, tz),
-        exit_angle_deg=math.degrees(math.atan2(-tz, tx)),
-        contact=contact_lost is None,
-        contact_lost_theta_deg=contact_lost,
-        stalled=ended == "stalled",
-        stall_theta_deg=stall_theta,
-        _u_of_theta_rad=u_of_theta,
-    )
+def _end_speed(arc: _ArcSetting, run: _ArcRun) -> float:
+    """Stream speed where the flow ended [m/s]: 0 at a stall, the entry speed if it never touched."""
+    if run.ended == "stalled":
+        return 0.0
+    if run.ended == "left_surface" and run.end_theta_deg == arc.theta_in_deg:
+        return arc.v_in_mps
+    return float(np.sqrt(max(float(run.u_of_theta_rad(math.radians(run.end_theta_deg))), 0.0)))
 
 
 @dataclass(frozen=True)
@@ -1147,7 +1187,7 @@ def straight_flow(
 
         stall_event.terminal = True
         stall_event.direction = -1.0
-        sol = solve_ivp(rhs, (0.0, length), [v_in**2], method="DOP853", rtol=_RTOL,
+        sol = solve_ivp(rhs, (0.0, length), [v_in**2], method=_ODE_METHOD, rtol=_RTOL,
                         atol=_ATOL, dense_output=True, events=[stall_event])
         if sol.status < 0:
             raise RuntimeError(f"straight_flow integration failed: {sol.message}")
