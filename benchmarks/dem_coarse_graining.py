@@ -34,6 +34,8 @@ CHUTE = [sys.executable, "-m", "chutecli"]
 BIN_TOLERANCE = 0.03
 EXIT_TOLERANCE = 0.02
 ENVELOPE_TOLERANCE_M = 0.010
+#: A reference's lower edge this close to the receiving belt is the belt's, not the stream's [m].
+LANDED_MARGIN_M = 0.1
 #: Bins with fewer samples than this in either run are reported, not judged.
 MIN_SAMPLES = 100
 
@@ -64,14 +66,20 @@ def compare(run_dir: Path, ref_dir: Path) -> dict:
     exit_dev = max((abs(e["dev_pct"]) for e in out["exit"].values()), default=np.nan)
     env, env_ref = pd.read_csv(run_dir / "dem_trajectory.csv"), pd.read_csv(ref_dir / "dem_trajectory.csv")
     lo_x, hi_x = max(env.x_m.min(), env_ref.x_m.min()), min(env.x_m.max(), env_ref.x_m.max())
-    xs = env_ref.x_m[(env_ref.x_m >= lo_x) & (env_ref.x_m <= hi_x)].to_numpy()
+    ref = env_ref[(env_ref.x_m >= lo_x) & (env_ref.x_m <= hi_x)]
+    xs = ref.x_m.to_numpy()
+    out["envelope_x_range_m"], out["envelope_dev_mm"], out["envelope_lower_bins_excluded"] = None, None, 0
     if xs.size:
-        d_lo = np.interp(xs, env.x_m, env.z_lower_m) - np.interp(xs, env_ref.x_m, env_ref.z_lower_m)
-        d_hi = np.interp(xs, env.x_m, env.z_upper_m) - np.interp(xs, env_ref.x_m, env_ref.z_upper_m)
+        d_lo = np.interp(xs, env.x_m, env.z_lower_m) - ref.z_lower_m.to_numpy()
+        d_hi = np.interp(xs, env.x_m, env.z_upper_m) - ref.z_upper_m.to_numpy()
+        # The recorded full-size runs were reduced before the envelope excluded particles that
+        # had landed on the receiving belt: where a reference's lower edge lies on that belt
+        # it is not the stream's, and only the upper edge is judged there.
+        surface = json.loads((ref_dir / "run.json").read_text()).get("receiving_surface_z_m")
+        on_belt = (ref.z_lower_m.to_numpy() < surface + LANDED_MARGIN_M) if surface is not None else np.zeros(xs.size, bool)
+        out["envelope_lower_bins_excluded"] = int(on_belt.sum())
         out["envelope_x_range_m"] = [float(xs.min()), float(xs.max())]
-        out["envelope_dev_mm"] = 1000 * float(max(np.abs(d_lo).max(), np.abs(d_hi).max()))
-    else:
-        out["envelope_x_range_m"], out["envelope_dev_mm"] = None, None
+        out["envelope_dev_mm"] = 1000 * float(max(np.abs(d_lo[~on_belt]).max(initial=0.0), np.abs(d_hi).max()))
     out["holds"] = bool(
         out["bins_judged"] > 0 and out["bins_missing"] == 0
         and abs(out["worst_bin_dev_pct"]) <= 100 * BIN_TOLERANCE
@@ -94,6 +102,7 @@ def row_for(run_dir: Path) -> dict:
         "worst_bin": c["worst_bin"], "worst_bin_dev_pct": None if c["worst_bin_dev_pct"] is None else round(c["worst_bin_dev_pct"], 2),
         "bins_judged": c["bins_judged"], "bins_missing": c["bins_missing"],
         "envelope_dev_mm": None if c["envelope_dev_mm"] is None else round(c["envelope_dev_mm"], 1),
+        "envelope_lower_bins_excluded": c["envelope_lower_bins_excluded"],
         "lost_share": round(s["mass_balance"]["lost_share"] or 0.0, 3),
         "lost_share_ref": round(json.loads((RESULTS / base / "summary.json").read_text())["mass_balance"]["lost_share"] or 0.0, 3),
         "final_atoms": m.get("final_atoms"), "final_atoms_ref": ref_m.get("final_atoms"),
@@ -117,6 +126,7 @@ def main(argv=None) -> None:
     ap.add_argument("action", choices=["run", "compare"])
     ap.add_argument("cases", nargs="*")
     ap.add_argument("--np", type=int, default=1)
+    ap.add_argument("--reanalyse", action="store_true", help="reduce every run again (after an analysis change)")
     args = ap.parse_args(argv)
     for c in args.cases if args.action == "run" else []:
         run(Path(c).resolve(), args.np)
@@ -125,7 +135,8 @@ def main(argv=None) -> None:
         m = json.loads((run_dir / "run.json").read_text())
         if m.get("exit_code", 0) != 0 or m.get("final_atoms") is None:
             continue
-        if not (run_dir / "summary.json").is_file() or (run_dir / "summary.json").stat().st_mtime < (run_dir / "run.json").stat().st_mtime:
+        if args.reanalyse or not (run_dir / "summary.json").is_file() \
+                or (run_dir / "summary.json").stat().st_mtime < (run_dir / "run.json").stat().st_mtime:
             t = time.perf_counter()
             subprocess.check_call(CHUTE + ["-q", "dem", "analyse", str(run_dir)], cwd=ROOT, stdout=subprocess.DEVNULL)
             print(f"analysed {run_dir.name} in {time.perf_counter() - t:.1f} s", file=sys.stderr)

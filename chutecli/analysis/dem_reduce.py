@@ -11,7 +11,7 @@
   5 deg bins (:mod:`chutecli.analysis.binning`, the code that bins rig tracks), speed in
   the x-z plane (the camera's view).
 * **Trajectory envelope** of the free stream: particles past the pulley's tangent
-  point that have not yet touched the hood or spoon (tracked by id), upstream of where
+  point that have not yet touched the hood, the spoon or the receiving belt (tracked by id), upstream of where
   the stream first meets a surface (10th percentile of the first-contact x), lower and
   upper limit (1st and 99th percentile) of z per x bin; for parcels, shifted inwards by
   parcel radius minus particle radius (the centres of the outermost physical particles).
@@ -265,6 +265,7 @@ def reduce_run(directory: str | Path, *, steady_from_s: Optional[float] = None,
     beta = math.radians(manifest.inclination_deg)
     x_tangent = -manifest.belt_radius_m * math.sin(beta)
     used = 0
+    receiving_z = manifest.receiving_surface_z_m
     # --- pass 2: liner layers and the free stream, one frame at a time
     for f in read_series(directory / "dumps"):
         t = f.timestep * dt
@@ -285,11 +286,16 @@ def reduce_run(directory: str | Path, *, steady_from_s: Optional[float] = None,
             first_contact_x.append(f["x"][fresh])
             touched = np.union1d(touched, ids[fresh])
             was_touched |= fresh
+        if receiving_z is not None:
+            # Landed on the receiving belt (or below it): no longer free stream, even if it
+            # bounces up again.  A thick stream's outer particles never come near the
+            # liner, so without this they would pass for free stream on the belt.
+            landed = (f["z"] <= receiving_z + lengths.near_m) & ~was_touched
+            touched = np.union1d(touched, ids[landed])
+            was_touched |= landed
         if t >= t0:
             used += 1
             free = (f["x"] > x_tangent + d) & ~was_touched
-            if manifest.receiving_surface_z_m is not None:
-                free &= f["z"] > manifest.receiving_surface_z_m + lengths.near_m
             env_x.append(f["x"][free])
             env_z.append(f["z"][free])
             env_id.append(ids[free])

@@ -50,6 +50,9 @@ BIN_DIAMETERS = 2.0
 BOX_MARGIN_M = 0.05
 #: Where the insertion face sits: this far downstream of the feed belt's start [m].
 INSERT_OFFSET_M = 0.1
+#: Per-particle columns of the transfer dumps: what the reduction (id, x, y, z, vx, vz,
+#: mass) and the particles' VTK export (vy, radius) read.
+DUMP_COLUMNS = ("id", "x", "y", "z", "vx", "vy", "vz", "radius", "mass")
 #: Thermo lines per simulated second (the progress bar reads them).
 THERMO_PER_S = 100
 
@@ -293,7 +296,10 @@ def deck_context(case: Case, meshes: dict[str, TriMesh], *, n_procs: int = 1) ->
         "terminal_velocity_mps": material_terminal_velocity(case),
         "thermo_every": thermo_every,
         "dump_every": dump_every,
-        "dump_pattern": "dumps/particles_*.dump",
+        # binary (LIGGGHTS writes binary for a .bin name): no formatting in the engine,
+        # np.frombuffer in the reader; only the columns the analysis and the VTK export read
+        "dump_pattern": "dumps/particles_*.bin",
+        "dump_columns": DUMP_COLUMNS,
         "n_steps": n_steps,
         "duration_s": dem.duration_s,
         "dump_interval_s": dem.dump_interval_s,

@@ -1,4 +1,4 @@
-"""Read LIGGGHTS ``dump custom`` text files, driven by the dump header's column names.
+"""Read LIGGGHTS ``dump custom`` files, text or binary, driven by column names.
 
 A dump file holds one or more frames::
 
@@ -16,6 +16,19 @@ Columns are looked up by name from the ``ITEM: ATOMS`` line, never by position, 
 deck that dumps more or other columns still parses.  The numeric block of a frame is
 converted in one call to pandas' C parser, which keeps parsing far from being the
 bottleneck of an analysis (``make bench`` measures it).
+
+**Binary dumps.** LIGGGHTS writes a dump whose file name ends in ``.bin`` in binary
+(``src/dump.cpp``: the suffix sets ``binary``; ``DumpCustom::header_binary`` and
+``write_binary``), one record per frame, native byte order::
+
+    int64 timestep, int64 n_atoms, int32 triclinic, int32 boundary[3][2],
+    float64 xlo, xhi, ylo, yhi, zlo, zhi  (triclinic: + xy, xz, yz),
+    int32 size_one (columns), int32 n_chunks,
+    n_chunks x (int32 n_values, float64 values[n_values])   # one chunk per writing process
+
+The column names are not in the file: chute writes them next to the dumps
+(``columns.txt``, one line, the names of the deck's ``dump custom``).  A binary frame is
+read with ``np.frombuffer`` (no parsing), at the speed of reading its bytes.
 """
 
 from __future__ import annotations
@@ -34,7 +47,12 @@ import pandas as pd
 from chutecli.errors import RunError
 
 _FRAME = re.compile(rb"ITEM: TIMESTEP\s*\n")
-_DUMP_NAME = re.compile(r"^particles_(\d+)\.dump$")
+_DUMP_NAME = re.compile(r"^particles_(\d+)\.(dump|bin)$")
+#: File holding the column names of binary dumps, in the dump folder.
+COLUMNS_FILE = "columns.txt"
+_BIN_HEADER = np.dtype([("timestep", "<i8"), ("n_atoms", "<i8"), ("triclinic", "<i4"), ("boundary", "<i4", (6,)),
+                        ("box", "<f8", (6,))])
+_BIN_HEADER_TRICLINIC = np.dtype(_BIN_HEADER.descr[:-1] + [("box", "<f8", (9,))])
 
 
 class DumpError(RunError, ValueError):
@@ -175,16 +193,82 @@ def _bounds(text: bytes) -> tuple[float, float]:
     return lo, hi
 
 
-def iter_frames(path: str | Path) -> Iterator[DumpFrame]:
-    """Every frame of one dump file, in file order.
+def dump_columns(directory: str | Path) -> list[str]:
+    """Column names of the binary dumps in ``directory`` (from its ``columns.txt``)."""
+    path = Path(directory) / COLUMNS_FILE
+    try:
+        names = path.read_text().split()
+    except (OSError, UnicodeDecodeError) as exc:
+        raise DumpError(path, f"binary dumps need their column names in this file ({getattr(exc, 'strerror', None) or exc})") from None
+    if not names or len(set(names)) != len(names):
+        raise DumpError(path, f"expected one line of distinct column names, got {names}", 1)
+    return names
+
+
+def iter_binary_frames(path: str | Path, columns: list[str] | None = None) -> Iterator[DumpFrame]:
+    """Every frame of one binary dump file (``.bin``), in file order.
+
+    ``columns`` defaults to the names in the file's folder (:func:`dump_columns`).
 
     Raises
     ------
     DumpError
-        The file cannot be read, or is not a ``dump custom`` text file; the message
+        The file cannot be read, is truncated, or its frames do not match the column names.
+    """
+    path = Path(path)
+    names = columns if columns is not None else dump_columns(path.parent)
+    try:
+        data = path.read_bytes()
+    except OSError as exc:
+        raise DumpError(path, f"cannot read the dump ({exc.strerror or exc})") from None
+    if not data:
+        raise DumpError(path, "not a LIGGGHTS dump (the file is empty)")
+    pos = 0
+    while pos < len(data):
+        try:
+            triclinic = int(np.frombuffer(data, "<i4", 1, pos + 16)[0])
+            head_type = _BIN_HEADER_TRICLINIC if triclinic else _BIN_HEADER
+            head = np.frombuffer(data, head_type, 1, pos)[0]
+            pos += head_type.itemsize
+            size_one, n_chunks = (int(v) for v in np.frombuffer(data, "<i4", 2, pos))
+            pos += 8
+            if size_one != len(names):
+                raise DumpError(path, f"frame at step {int(head['timestep'])} has {size_one} columns, "
+                                      f"{len(names)} named in {COLUMNS_FILE} ({' '.join(names)})")
+            if n_chunks < 0 or int(head["n_atoms"]) < 0:
+                raise ValueError("negative counts")
+            parts = []
+            for _ in range(n_chunks):
+                n_values = int(np.frombuffer(data, "<i4", 1, pos)[0])
+                parts.append(np.frombuffer(data, "<f8", n_values, pos + 4))
+                pos += 4 + 8 * n_values
+        except ValueError as exc:  # frombuffer past the end (or a negative count): a truncated file
+            raise DumpError(path, f"truncated or damaged binary dump at byte {pos} ({exc})") from None
+        values = parts[0] if len(parts) == 1 else np.concatenate(parts) if parts else np.empty(0)
+        n = int(head["n_atoms"])
+        if values.size != n * size_one:
+            raise DumpError(path, f"frame at step {int(head['timestep'])} holds {values.size} values, "
+                                  f"expected {n} atoms x {size_one} columns")
+        table = values.reshape(n, size_one)
+        box = head["box"]
+        yield DumpFrame(int(head["timestep"]), (float(box[0]), float(box[2]), float(box[4])),
+                        (float(box[1]), float(box[3]), float(box[5])),
+                        {name: np.ascontiguousarray(table[:, i]) for i, name in enumerate(names)}, str(path))
+
+
+def iter_frames(path: str | Path) -> Iterator[DumpFrame]:
+    """Every frame of one dump file (text, or binary for a ``.bin`` name), in file order.
+
+    Raises
+    ------
+    DumpError
+        The file cannot be read, or is not a ``dump custom`` file; the message
         names the file and the line.
     """
     path = Path(path)
+    if path.suffix == ".bin":
+        yield from iter_binary_frames(path)
+        return
     try:
         data = path.read_bytes()
     except OSError as exc:
@@ -213,8 +297,9 @@ def dump_step(path: str | Path) -> int:
     return int(digits[-1]) if digits else -1
 
 
-def dump_files(directory: str | Path, pattern: str = "particles_*.dump") -> list[Path]:
-    """Dump files of a run in time-step order (``particles_<step>.dump``).
+def dump_files(directory: str | Path, pattern: str | None = None) -> list[Path]:
+    """Dump files of a run in time-step order: ``particles_<step>.bin`` (binary), else
+    ``particles_<step>.dump`` (text), or what ``pattern`` matches.
 
     Files the pattern does not match are not the run's and are left alone; a name the
     pattern matches must be ``particles_<step>.dump``, a regular file, with a step no
@@ -228,11 +313,14 @@ def dump_files(directory: str | Path, pattern: str = "particles_*.dump") -> list
     directory = Path(directory)
     if not directory.is_dir():
         raise DumpError(directory, "dump folder not found (a run writes its dumps into dumps/)")
+    default = pattern is None
+    if default:
+        pattern = "particles_*.bin" if any(directory.glob("particles_*.bin")) else "particles_*.dump"
     files = sorted(directory.glob(pattern), key=lambda p: (dump_step(p), p.name))
     steps: dict[int, Path] = {}
     for path in files:
-        if pattern == "particles_*.dump" and not _DUMP_NAME.match(path.name):
-            raise DumpError(path, "stray file in the dump folder: expected the name particles_<step>.dump")
+        if default and not _DUMP_NAME.match(path.name):
+            raise DumpError(path, "stray file in the dump folder: expected the name particles_<step>.bin or .dump")
         if not path.is_file():
             raise DumpError(path, "expected a dump file, found a folder or special file")
         step = dump_step(path)
@@ -242,7 +330,7 @@ def dump_files(directory: str | Path, pattern: str = "particles_*.dump") -> list
     return files
 
 
-def read_series(directory: str | Path, pattern: str = "particles_*.dump") -> Iterator[DumpFrame]:
+def read_series(directory: str | Path, pattern: str | None = None) -> Iterator[DumpFrame]:
     """Every frame of a run's dump series, in time order.
 
     Raises

@@ -9,6 +9,7 @@ from pathlib import Path
 from typing import Callable, Optional
 
 from chutecli.dem.deck import render_deck
+from chutecli.dem.dumps import COLUMNS_FILE
 from chutecli.dem.engine import DECK_NAME, EngineProfile, Progress, run_and_record, run_folder
 from chutecli.dem.manifest import SCHEMA, ArcRecord, RunManifest, new_run_id, write_manifest
 from chutecli.io import output_folder, write_text
@@ -29,6 +30,8 @@ class TransferTemplate:
         text, meshes, ctx = render_deck(self.case, n_procs=self.n_procs)
         (directory / "meshes").mkdir(parents=True, exist_ok=True)
         (directory / "dumps").mkdir(exist_ok=True)
+        # binary dumps carry no column names: the reader takes them from here
+        write_text(directory / "dumps" / COLUMNS_FILE, " ".join(ctx["dump_columns"]) + "\n")
         for name, mesh in meshes.items():
             write_stl_ascii(mesh, directory / "meshes" / f"{name}.stl")
         write_vtk({k: v for k, v in meshes.items() if k not in ("insert_face", "sink")}, directory / "geometry.vtk")

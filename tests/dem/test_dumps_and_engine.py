@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from chutecli.dem.dumps import DumpError, iter_frames, read_dump
+from chutecli.dem.dumps import DumpError, dump_files, iter_frames, read_dump
 from chutecli.dem.engine import EngineProfile, Progress, describe_failure
 from chutecli.io import check_output_folder
 from chutecli.errors import EngineError, OutputExistsError
@@ -108,3 +108,43 @@ def test_run_directory_is_never_silently_overwritten(tmp_path):
     with pytest.raises(OutputExistsError, match="--overwrite"):
         check_output_folder(tmp_path, overwrite=False)
     assert (tmp_path / "old.txt").read_text() == "earlier result"
+
+
+# --------------------------------------------------------------------------- binary dumps
+BIN_RUN = RUN.parent / "smoke_run_bin"
+
+
+def test_binary_dump_holds_the_text_dumps_frame_at_full_precision():
+    """Same frame from one real run in both formats; the text rounds to 6 significant
+    digits, hence the tolerance (relative 1e-5, absolute 1e-9 for zeros)."""
+    (binary,) = list(iter_frames(BIN_RUN / "particles_4000.bin"))
+    (text,) = read_dump(BIN_RUN / "particles_4000.dump")
+    assert binary.timestep == text.timestep == 4000
+    assert binary.n_atoms == text.n_atoms == 650
+    assert list(binary.columns) == list(text.columns)
+    for name in text.columns:
+        np.testing.assert_allclose(binary[name], text[name], rtol=1e-5, atol=1e-9)
+    np.testing.assert_allclose(binary.box_lo, text.box_lo, rtol=1e-5)
+
+
+def test_binary_dump_without_column_names_or_truncated_is_a_one_line_error(tmp_path):
+    data = (BIN_RUN / "particles_4000.bin").read_bytes()
+    lone = tmp_path / "particles_4000.bin"
+    lone.write_bytes(data)
+    with pytest.raises(DumpError, match="columns.txt"):
+        list(iter_frames(lone))
+    (tmp_path / "columns.txt").write_text("id x y z\n")
+    with pytest.raises(DumpError, match="10 columns, 4 named"):
+        list(iter_frames(lone))
+    (tmp_path / "columns.txt").write_text((BIN_RUN / "columns.txt").read_text())
+    lone.write_bytes(data[: len(data) // 2])
+    with pytest.raises(DumpError, match="truncated"):
+        list(iter_frames(lone))
+
+
+def test_dump_files_prefer_binary_and_fall_back_to_text(tmp_path):
+    for name in ("particles_20.dump", "particles_3.dump"):
+        (tmp_path / name).write_text("")
+    assert [p.name for p in dump_files(tmp_path)] == ["particles_3.dump", "particles_20.dump"]
+    (tmp_path / "particles_7.bin").write_bytes(b"")
+    assert [p.name for p in dump_files(tmp_path)] == ["particles_7.bin"]
