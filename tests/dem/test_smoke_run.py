@@ -104,7 +104,8 @@ def test_render_writes_without_running(tmp_path):
     res = CliRunner().invoke(cli, ["dem", "render", str(SMOKE), "--out", str(tmp_path / "r")])
     assert res.exit_code == 0, res.output
     assert (tmp_path / "r" / "in.transfer").is_file() and (tmp_path / "r" / "geometry.vtk").is_file()
-    assert not list((tmp_path / "r" / "dumps").iterdir())
+    # no dumps yet, only the column names the binary dumps will need
+    assert [p.name for p in (tmp_path / "r" / "dumps").iterdir()] == ["columns.txt"]
 
 
 def test_ctrl_c_stops_the_engine_and_keeps_the_logs(tmp_path):
