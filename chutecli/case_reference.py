@@ -165,9 +165,17 @@ def _path_below(path: str, annotation) -> str:
     return f"{path}[]" if inner is list else f"{path}.<name>" if inner is dict else path
 
 
-def _description(comment: str, description: str | None) -> str:
-    """The ``#:`` comment, then the field's description (for a bounded number: why the bounds)."""
-    return "; ".join(part for part in (comment, description) if part)
+def _own_doc(model: type[BaseModel]) -> str:
+    """The first paragraph of a model's own docstring ('' when it only inherits one)."""
+    return inspect.cleandoc(model.__dict__.get("__doc__") or "").split("\n\n")[0].replace("\n", " ")
+
+
+def _description(comment: str, description: str | None, section: type[BaseModel] | None = None) -> str:
+    """The ``#:`` comment, then the field's description (for a bounded number: why the bounds);
+    for a section without either, the first paragraph of the section's docstring."""
+    text = " ".join(part if part.endswith(".") or part is description else part + ";"
+                    for part in (comment, description) if part)
+    return text or (_own_doc(section) if section is not None else "")
 
 
 def case_keys(model: type[BaseModel] = Case, prefix: str = "") -> list[tuple[str, type[BaseModel], list[KeyDoc]]]:
@@ -187,8 +195,17 @@ def case_keys(model: type[BaseModel] = Case, prefix: str = "") -> list[tuple[str
             nested.extend(case_keys(section, below + "."))
         if optional and not field.is_required():
             type_name += " or none"
+        bounds, description = _bounds(constraints), field.description
+        if typing.get_origin(inner) in (tuple, list) and section is None:
+            # a pair or list of bounded numbers: the bounds (and their reason) are the elements'
+            first = typing.get_args(inner)[0]
+            element = _unwrap(first)[1]
+            if _bounds(element):
+                bounds = "each " + _bounds(element)
+                extras = typing.get_args(first)[1:] if typing.get_origin(first) is typing.Annotated else ()
+                description = description or next((e.description for e in extras if getattr(e, "description", None)), None)
         keys.append(KeyDoc(path, type_name, "" if section else unit_of(name), _default(field),
-                           _bounds(constraints), _description(comments.get(name, ""), field.description)))
+                           bounds, _description(comments.get(name, ""), description, section)))
     return [(prefix.rstrip(".") or "(top level)", model, keys)] + nested
 
 
@@ -207,9 +224,9 @@ def case_reference_markdown() -> str:
     ]
     for section, model, keys in case_keys():
         out.append(f"## `{section}` {{#{anchor_of(section)}}}\n")
-        doc = inspect.cleandoc(model.__dict__.get("__doc__") or "")  # its own, not a base class's
+        doc = _own_doc(model)  # its own, not a base class's
         if doc:
-            out.append(_cell(doc.split("\n\n")[0]) + "\n")
+            out.append(_cell(doc) + "\n")
         out.append("| key | type | unit | default | bounds | description |")
         out.append("|---|---|---|---|---|---|")
         for key in keys:
