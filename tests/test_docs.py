@@ -62,3 +62,48 @@ def test_readme_links_point_at_files_that_exist():
     local = [t for t in targets if not re.match(r"[a-z]+:", t)]
     missing = [t for t in local if not (ROOT / t).exists()]
     assert not missing, missing
+
+
+def _chute_commands(text: str) -> list[str]:
+    """Every `chute ...` line of the ```sh blocks, comments and continuation lines joined."""
+    commands = []
+    for block in re.findall(r"```sh\n(.*?)```", text, re.S):
+        joined = re.sub(r"\\\n\s*", " ", block)
+        for line in joined.splitlines():
+            line = line.split("  #")[0].split(" # ")[0].strip()
+            if line.startswith("chute "):
+                commands.append(line)
+    return commands
+
+
+def _resolve(argv: list[str]):
+    """The click command an argv names, and the arguments left for it."""
+    import click
+
+    from chutecli.cli.main import cli
+
+    command, rest = cli, argv
+    while isinstance(command, click.Group) and rest and not rest[0].startswith("-"):
+        command, rest = command.commands[rest[0]], rest[1:]
+    while isinstance(command, click.Group) and rest and rest[0].startswith("-"):
+        rest = rest[1:]  # group options such as -q
+        if rest and rest[0] in command.commands:
+            command, rest = command.commands[rest[0]], rest[1:]
+    return command, rest
+
+
+@pytest.mark.parametrize("page", ["README.md", *sorted(p.name for p in (ROOT / "docs").glob("*.md"))])
+def test_documented_commands_use_real_commands_and_options(page):
+    """Every `chute` command in a copy-paste block names a real command and real options, and in the
+    README (whose commands run as written) every file it names exists."""
+    import shlex
+
+    path = ROOT / page if page == "README.md" else ROOT / "docs" / page
+    for line in _chute_commands(path.read_text()):
+        command, rest = _resolve(shlex.split(line)[1:])
+        names = {opt for p in command.params for opt in getattr(p, "opts", []) + getattr(p, "secondary_opts", [])}
+        for word in rest:
+            if word.startswith("-"):
+                assert word.split("=")[0] in names, f"{page}: {line!r}: {command.name} has no option {word}"
+            elif page == "README.md" and word.startswith("cases/"):
+                assert (ROOT / word).exists(), f"{page}: {line!r}: {word} does not exist"
