@@ -30,11 +30,11 @@ system-deps:
 
 demo: setup
 	$(BIN)/chute check cases/uow_hood_2mps_5tph.yaml
-	$(BIN)/chute trajectory cases/uow_trajectory_5mps.yaml --out $(OUT)/trajectory_5mps
-	$(BIN)/chute flow cases/uow_hood_2mps_5tph.yaml --out $(OUT)/flow_2mps_5tph
-	$(BIN)/chute flow cases/uow_hood_2mps_28tph.yaml --out $(OUT)/flow_2mps_28tph
+	$(BIN)/chute trajectory cases/uow_trajectory_5mps.yaml --out $(OUT)/trajectory_5mps --overwrite
+	$(BIN)/chute flow cases/uow_hood_2mps_5tph.yaml --out $(OUT)/flow_2mps_5tph --overwrite
+	$(BIN)/chute flow cases/uow_hood_2mps_28tph.yaml --out $(OUT)/flow_2mps_28tph --overwrite
 	$(BIN)/chute dem render cases/uow_hood_2mps_5tph.yaml --out $(OUT)/dem_2mps_5tph --overwrite
-	$(BIN)/chute compare cases/uow_hood_2mps_5tph.yaml cases/uow_hood_2mps_28tph.yaml --out $(OUT)/report \
+	$(BIN)/chute compare cases/uow_hood_2mps_5tph.yaml cases/uow_hood_2mps_28tph.yaml --out $(OUT)/report --overwrite \
 	    --mu-e 0.303 --mu-e 0.551 --dem cases/dem/results/uow_hood_table3_test2 --dem NONE
 	@echo "demo outputs in $(OUT)/; the comparison report is $(OUT)/report/report.html"
 

@@ -79,7 +79,7 @@ def read_dem_results(directory: str | Path) -> DemTables:
         raise RunError(d / "run.json", f"the run failed ({manifest.failure}): it has no results")
     note = check_tables(d, manifest, DEM_TABLES)
     if note:
-        log.warning(note)
+        log.info(note)
     vel = _read_csv(d / "dem_velocity.csv", ("zone", "theta_deg", "v_avg_mps", "v_min_mps", "v_max_mps", "v_std_mps", "n"))
     tables = {}
     for zone, g in vel.groupby("zone", sort=False):

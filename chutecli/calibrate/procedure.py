@@ -386,9 +386,10 @@ def prepare_output(out: Path, case: Case, *, overwrite: bool) -> None:
     """A calibration folder never silently replaces an earlier result (nor the input case)."""
     if case.source and Path(case.source).resolve().parent == out.resolve() and not overwrite:
         raise OutputExistsError(f"{out} holds the input case; choose a new --out")
+    from chutecli.io import check_output_folder
+
+    check_output_folder(out, overwrite=overwrite)  # the one rule: empty, a file, unwritable, holding results
     if out.exists() and any(out.iterdir()):
-        if not overwrite:
-            raise OutputExistsError(f"{out} already holds files; choose a new --out or pass --overwrite")
         for name in CALIBRATION_OUTPUTS:
             (out / name).unlink(missing_ok=True)
         shutil.rmtree(out / "runs", ignore_errors=True)

@@ -181,9 +181,10 @@ def plan_sweep(case: Case, runs: list[dict[str, Any]], *, engine: str = "roberts
 
 # --------------------------------------------------------------------------- folder
 def _prepare(out: Path, overwrite: bool) -> None:
+    from chutecli.io import check_output_folder
+
+    check_output_folder(out, overwrite=overwrite)  # the one rule: empty, a file, unwritable, holding results
     if out.exists() and any(out.iterdir()):
-        if not overwrite:
-            raise OutputExistsError(f"{out} already holds files; choose a new --out or pass --overwrite")
         for sub in ("cases", "runs"):
             shutil.rmtree(out / sub, ignore_errors=True)
         for f in out.glob("*"):

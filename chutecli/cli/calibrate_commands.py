@@ -8,17 +8,21 @@ from typing import Optional
 
 import click
 
-from chutecli.cli.main import case_argument, cli, domain_errors, out_option
+from chutecli.cli.main import cli, domain_errors
+from chutecli.cli.options import (
+    case_argument,
+    deprecated_engine_model,
+    jobs_option,
+    liggghts_option,
+    model_option,
+    np_option,
+    out_option,
+    overwrite_option,
+    test_argument,
+    timeout_option,
+)
 
 log = logging.getLogger("chutecli")
-
-overwrite_option = click.option("--overwrite", is_flag=True, help="Replace the results already in --out.")
-liggghts_option = click.option("--liggghts", "liggghts", type=str,
-                               help="LIGGGHTS executable (default: $CHUTE_LIGGGHTS, then 'liggghts' on PATH).")
-np_option = click.option("--np", "n_procs", type=click.IntRange(1, 4096), default=1, show_default=True,
-                         help="MPI processes per LIGGGHTS run (mpirun is used above 1).")
-jobs_option = click.option("--jobs", type=click.IntRange(1, 256), default=1, show_default=True,
-                           help="Independent runs at once on this machine.")
 
 
 def _say(text: str) -> None:
@@ -41,19 +45,45 @@ def _assignments(values: tuple[str, ...], option: str) -> dict:
 
 
 # ---------------------------------------------------------------------------- calibrate
-@cli.group()
-def calibrate() -> None:
-    """Calibrate the DEM material against a bench test (the paper's slump and hopper tests).
+@cli.command()
+@test_argument
+@case_argument
+@click.option("--measured", type=click.Path(dir_okay=False, path_type=Path), required=True,
+              help="Measured quantities: CSV (quantity,value,uncertainty) or YAML.")
+@out_option()
+@click.option("--parameter", default="material.restraint", show_default=True,
+              help="Key path of the parameter: material.restraint, material.particle_friction, "
+                   "material.restitution or liners.<name>.wall_friction.")
+@click.option("--values", help="Bracketing values V1,V2[,V3...] (default 0,1 for restraint); more than two: a fit.")
+@click.option("--fit", type=click.Choice(["auto", "linear", "quadratic"]), default="auto", show_default=True,
+              help="auto: 2 values interpolate, 3 fit a line, 4+ a parabola (least squares).")
+@jobs_option
+@np_option
+@liggghts_option
+@timeout_option
+@click.option("--confirm/--no-confirm", default=True, show_default=True, help="Run the test at the calibrated value.")
+@click.option("--reanalyse", is_flag=True,
+              help="Measure the runs already in OUT/runs again and redo the analysis (no new bracketing runs).")
+@overwrite_option
+@domain_errors
+def calibrate(test: str, case: Path, measured: Path, out: Path, parameter: str, values: Optional[str], fit: str,
+              jobs: int, n_procs: int, liggghts: Optional[str], timeout_s: Optional[float], confirm: bool,
+              reanalyse: bool, overwrite: bool) -> None:
+    """Calibrate the DEM material against bench test TEST (slump or hopper) on CASE.
 
     Runs the test at bracketing values of one parameter, finds for each measured
     quantity the value that reproduces it, combines them (weighted by each quantity's
     uncertainty over its sensitivity), confirms with one more run and writes the
     calibrated case into OUT, never over the input.
+
+    slump: a tube on a belt, filled, lifted; heap diameter, height and time to form it
+    (the paper: 63 % restraint, 8.5 % error). hopper: a hopper discharging onto a belt;
+    heap diameter, height, time to form it and discharge time (the paper: 88 %
+    restraint, 5.2 % error).
+
+    Example: chute calibrate slump cases/calibration/uow_pellets_slump.yaml
+    --measured cases/calibration/uow_pellets_slump_measured.csv --out out/calibrate_slump
     """
-
-
-def _calibrate(test: str, case: Path, measured: Path, out: Path, parameter: str, values: Optional[str], fit: str,
-               jobs: int, n_procs: int, liggghts: Optional[str], confirm: bool, overwrite: bool, reanalyse: bool) -> None:
     from chutecli.calibrate.measured import load_measured
     from chutecli.calibrate.procedure import calibrate as run_calibration
     from chutecli.dem.engine import EngineProfile
@@ -70,7 +100,7 @@ def _calibrate(test: str, case: Path, measured: Path, out: Path, parameter: str,
             if isinstance(v, bool) or not isinstance(v, (int, float)):
                 raise click.UsageError(f"--values: expected numbers separated by commas, got {values!r}")
             vals.append(float(v))
-    profile = EngineProfile.find(liggghts, n_procs=n_procs)
+    profile = EngineProfile.find(liggghts, n_procs=n_procs, timeout_s=timeout_s)
     result = run_calibration(loaded, test, meas, out, profile, parameter=parameter, values=vals, kind=fit, jobs=jobs,
                              confirm=confirm, overwrite=overwrite, reanalyse=reanalyse, say=_say)
     for line in result.describe():
@@ -78,59 +108,22 @@ def _calibrate(test: str, case: Path, measured: Path, out: Path, parameter: str,
     click.echo(f"calibrated case {result.calibrated_case}; outputs in {out}")
 
 
-def _calibrate_command(test: str, doc: str):
-    @calibrate.command(test, help=doc)
-    @case_argument
-    @click.option("--measured", type=click.Path(dir_okay=False, path_type=Path), required=True,
-                  help="Measured quantities: CSV (quantity,value,uncertainty) or YAML.")
-    @out_option
-    @click.option("--parameter", default="material.restraint", show_default=True,
-                  help="Key path of the parameter: material.restraint, material.particle_friction, "
-                       "material.restitution or liners.<name>.wall_friction.")
-    @click.option("--values", help="Bracketing values V1,V2[,V3...] (default 0,1 for restraint); more than two: a fit.")
-    @click.option("--fit", type=click.Choice(["auto", "linear", "quadratic"]), default="auto", show_default=True,
-                  help="auto: 2 values interpolate, 3 fit a line, 4+ a parabola (least squares).")
-    @jobs_option
-    @np_option
-    @liggghts_option
-    @click.option("--confirm/--no-confirm", default=True, show_default=True, help="Run the test at the calibrated value.")
-    @click.option("--reanalyse", is_flag=True,
-                  help="Measure the runs already in OUT/runs again and redo the analysis (no new bracketing runs).")
-    @overwrite_option
-    @domain_errors
-    def command(case, measured, out, parameter, values, fit, jobs, n_procs, liggghts, confirm, reanalyse, overwrite):
-        _calibrate(test, case, measured, out, parameter, values, fit, jobs, n_procs, liggghts, confirm, overwrite, reanalyse)
-
-    return command
-
-
-_calibrate_command("slump", """Calibrate against the slump test: a tube on a belt, filled, lifted; heap diameter,
-height and time to form it (the paper: 63 % restraint, 8.5 % error).
-
-Example: chute calibrate slump cases/calibration/uow_pellets_slump.yaml
---measured cases/calibration/uow_pellets_slump_measured.csv --out out/calibrate_slump""")
-_calibrate_command("hopper", """Calibrate against the hopper test: a hopper discharging onto a belt; heap diameter,
-height, time to form it and discharge time (the paper: 88 % restraint, 5.2 % error).
-
-Example: chute calibrate hopper cases/calibration/uow_pellets_hopper.yaml
---measured cases/calibration/uow_pellets_hopper_measured.csv --out out/calibrate_hopper""")
-
-
 # ---------------------------------------------------------------------------- bench
 @cli.command()
-@click.argument("test", type=click.Choice(["slump", "hopper"]))
+@test_argument
 @case_argument
-@out_option
+@out_option()
 @click.option("--set", "assignments", multiple=True, metavar="KEY=VALUE",
               help="Run the case with this key changed (repeatable), e.g. --set material.restraint=0.63.")
 @click.option("--measured-out", type=click.Path(dir_okay=False, path_type=Path),
               help="Also write the measured quantities as a CSV that chute calibrate reads.")
 @np_option
 @liggghts_option
+@timeout_option
 @overwrite_option
 @domain_errors
 def bench(test: str, case: Path, out: Path, assignments: tuple[str, ...], measured_out: Optional[Path], n_procs: int,
-          liggghts: Optional[str], overwrite: bool) -> None:
+          liggghts: Optional[str], timeout_s: Optional[float], overwrite: bool) -> None:
     """Run one bench test (slump or hopper) on CASE and measure it as the rig would.
 
     Writes the run (deck, meshes, dumps, logs), OUT/bench.json (heap diameter, height,
@@ -154,7 +147,7 @@ def bench(test: str, case: Path, out: Path, assignments: tuple[str, ...], measur
         loaded = with_overrides(loaded, over)
     if measured_out is not None and measured_out.exists() and not overwrite:
         raise click.UsageError(f"--measured-out: {measured_out} exists; pass --overwrite to replace it")
-    profile = EngineProfile.find(liggghts, n_procs=n_procs)
+    profile = EngineProfile.find(liggghts, n_procs=n_procs, timeout_s=timeout_s)
     manifest = run_bench(loaded, test, out, profile, overwrite=overwrite)
     result = measure_run(out)
     write_measurement(result)
@@ -173,25 +166,26 @@ def bench(test: str, case: Path, out: Path, assignments: tuple[str, ...], measur
 # ---------------------------------------------------------------------------- sweep
 @cli.command()
 @click.argument("case", required=False, type=click.Path(dir_okay=False, path_type=Path))
-@click.option("--out", "out", type=click.Path(file_okay=False, path_type=Path),
-              help="Folder for the outputs (created if missing).")
+@out_option(required=False)
 @click.option("--vary", "vary", multiple=True, metavar="KEY=V1,V2,...",
               help="Vary a case key over these values (repeatable: the Cartesian product).")
 @click.option("--design", type=click.Path(dir_okay=False, path_type=Path),
               help="A listed design instead: CSV with one run per row (columns = key paths), or YAML.")
-@click.option("--engine", "engine", type=click.Choice(["roberts", "dem"]), default="roberts", show_default=True,
-              help="roberts: the analytic chute-flow model; dem: LIGGGHTS runs reduced to tables.")
+@model_option
 @jobs_option
 @np_option
 @liggghts_option
+@timeout_option
 @click.option("--emit-jobs", is_flag=True,
               help="Write one self-contained command per run and a SLURM array script into OUT; run nothing.")
 @click.option("--collect", "collect_dir", type=click.Path(file_okay=False, path_type=Path),
               help="Gather the results of a sweep whose runs were made elsewhere (see --emit-jobs).")
 @overwrite_option
+@deprecated_engine_model
 @domain_errors
-def sweep(case: Optional[Path], out: Optional[Path], vary: tuple[str, ...], design: Optional[Path], engine: str, jobs: int,
-          n_procs: int, liggghts: Optional[str], emit_jobs: bool, collect_dir: Optional[Path], overwrite: bool) -> None:
+def sweep(case: Optional[Path], out: Optional[Path], vary: tuple[str, ...], design: Optional[Path], model: str, jobs: int,
+          n_procs: int, liggghts: Optional[str], timeout_s: Optional[float], emit_jobs: bool, collect_dir: Optional[Path],
+          overwrite: bool) -> None:
     """Run CASE over a set of changed keys and tabulate the outputs (the paper's Table 3 study).
 
     Writes OUT/sweep.csv (one row per run: the varied values, entry and exit of the hood
@@ -219,17 +213,17 @@ def sweep(case: Optional[Path], out: Optional[Path], vary: tuple[str, ...], desi
 
     loaded = load_case(case)
     runs = sw.design_from_file(design, loaded) if design else sw.cartesian(_assignments(vary, "--vary"))
-    plan = sw.plan_sweep(loaded, runs, engine=engine, n_procs=n_procs)
+    plan = sw.plan_sweep(loaded, runs, engine=model, n_procs=n_procs)
     if emit_jobs:
         files = sw.emit_jobs(plan, out, overwrite=overwrite)
         click.echo(f"{len(plan.runs)} run(s) written as jobs: {files['commands']} (one command per line), "
                    f"{files['slurm']} (sbatch); gather with: chute sweep --collect {out}")
         return
     profile = None
-    if engine == "dem":
+    if model == "dem":
         from chutecli.dem.engine import EngineProfile
 
-        profile = EngineProfile.find(liggghts, n_procs=n_procs)
+        profile = EngineProfile.find(liggghts, n_procs=n_procs, timeout_s=timeout_s)
     result = sw.run_sweep(plan, out, profile=profile, jobs=jobs, overwrite=overwrite, say=_say)
     _report_sweep(result, out)
 

@@ -7,7 +7,19 @@ from pathlib import Path
 
 import click
 
-from chutecli.cli.main import case_argument, cases_argument, cli, domain_errors, out_option, progress_printer
+from chutecli.cli.main import cli, domain_errors, progress_printer
+from chutecli.cli.options import (
+    case_argument,
+    cases_argument,
+    deprecated_engine_path,
+    liggghts_option,
+    np_option,
+    out_option,
+    overwrite_option,
+    steady_from_option,
+    timeout_option,
+)
+from chutecli.io import output_folder
 
 log = logging.getLogger("chutecli")
 
@@ -49,10 +61,11 @@ def methods() -> None:
 
 @cli.command()
 @case_argument
-@out_option
+@out_option()
 @click.option("--method", "method_names", multiple=True, help="Only this method (repeatable). Default: the case's list.")
+@overwrite_option
 @domain_errors
-def trajectory(case: Path, out: Path, method_names: tuple[str, ...]) -> None:
+def trajectory(case: Path, out: Path, method_names: tuple[str, ...], overwrite: bool) -> None:
     """Discharge trajectories from the head pulley by every classic method.
 
     Writes OUT/trajectory.csv (method, stream, x_m, z_m in the pulley frame),
@@ -65,19 +78,26 @@ def trajectory(case: Path, out: Path, method_names: tuple[str, ...]) -> None:
 
     loaded = load_case(case)
     study = study_trajectories(loaded, methods=list(method_names) or None)
-    files = write_trajectory_outputs(study, out)
+    with output_folder(out, overwrite=overwrite) as folder:
+        files = write_trajectory_outputs(study, folder)
     for line in study.describe():
         click.echo(line)
-    for f in files:
-        log.info("wrote %s", f)
+    _log_written(files, folder, out)
     click.echo(f"outputs in {out}")
+
+
+def _log_written(files, folder: Path, out: Path) -> None:
+    """Log the files written (in the folder that was swapped in at ``out``) by their final names."""
+    for f in files:
+        log.info("wrote %s", out / Path(f).relative_to(folder))
 
 
 @cli.command()
 @case_argument
-@out_option
+@out_option()
+@overwrite_option
 @domain_errors
-def flow(case: Path, out: Path) -> None:
+def flow(case: Path, out: Path, overwrite: bool) -> None:
     """Stream velocity through hood, free fall and spoon by Roberts' chute-flow model.
 
     Writes OUT/flow.csv (zone, theta_deg, v_mps, depth_m at every 1 deg and at the
@@ -92,11 +112,11 @@ def flow(case: Path, out: Path) -> None:
     loaded = load_case(case)
     recordings = load_recordings(loaded)
     result = predict_flow(loaded, recordings=recordings)
-    files = write_flow_outputs(result, recordings, out)
+    with output_folder(out, overwrite=overwrite) as folder:
+        files = write_flow_outputs(result, recordings, folder)
     for line in result.describe():
         click.echo(line)
-    for f in files:
-        log.info("wrote %s", f)
+    _log_written(files, folder, out)
     click.echo(f"outputs in {out}")
 
 
@@ -106,14 +126,9 @@ def dem() -> None:
     """The DEM model of the transfer (LIGGGHTS): render, run, analyse."""
 
 
-overwrite_option = click.option("--overwrite", is_flag=True, help="Replace the results already in --out.")
-np_option = click.option("--np", "n_procs", type=click.IntRange(1, 4096), default=1, show_default=True,
-                         help="MPI processes (mpirun is used above 1).")
-
-
 @dem.command("render")
 @case_argument
-@out_option
+@out_option()
 @np_option
 @overwrite_option
 @domain_errors
@@ -132,20 +147,23 @@ def dem_render(case: Path, out: Path, n_procs: int, overwrite: bool) -> None:
 
 @dem.command("run")
 @case_argument
-@out_option
+@out_option()
 @np_option
 @click.option("--hostfile", type=click.Path(dir_okay=False, path_type=Path), help="MPI hostfile for a cluster run.")
-@click.option("--engine", type=str, help="LIGGGHTS executable (default: $CHUTE_LIGGGHTS, then 'liggghts' on PATH).")
-@click.option("--timeout", "timeout_s", type=float, help="Stop the engine after this many seconds.")
+@liggghts_option
+@timeout_option
 @click.option("--analyse/--no-analyse", default=True, show_default=True, help="Reduce the dumps when the run ends.")
 @overwrite_option
+@deprecated_engine_path
 @domain_errors
-def dem_run(case: Path, out: Path, n_procs: int, hostfile: Path | None, engine: str | None, timeout_s: float | None,
+def dem_run(case: Path, out: Path, n_procs: int, hostfile: Path | None, liggghts: str | None, timeout_s: float | None,
             analyse: bool, overwrite: bool) -> None:
     """Run LIGGGHTS on CASE in OUT, with a progress bar; then reduce the dumps.
 
-    Logs (screen.log, log.liggghts) stay in OUT whatever happens; a run directory
-    that already holds results is refused unless --overwrite is given.
+    The run is made beside OUT and put in its place when it succeeds; with --overwrite
+    an earlier run in OUT stays whole until then. A failed run keeps its logs
+    (screen.log, log.liggghts): in OUT when OUT was empty, else in OUT.failed (the
+    message says which). Exit status 3 for a failed or stopped run.
     """
     import sys
 
@@ -154,7 +172,7 @@ def dem_run(case: Path, out: Path, n_procs: int, hostfile: Path | None, engine: 
     from chutecli.spec.loader import load_case
 
     loaded = load_case(case)
-    profile = EngineProfile.find(engine, n_procs=n_procs, hostfile=hostfile, timeout_s=timeout_s)
+    profile = EngineProfile.find(liggghts, n_procs=n_procs, hostfile=hostfile, timeout_s=timeout_s)
     try:
         manifest = run_dem(loaded, out, profile, overwrite=overwrite, on_progress=progress_printer())
     finally:
@@ -167,8 +185,7 @@ def dem_run(case: Path, out: Path, n_procs: int, hostfile: Path | None, engine: 
 
 @dem.command("analyse")
 @click.argument("directory", type=click.Path(file_okay=False, exists=True, path_type=Path))
-@click.option("--steady-from", "steady_from_s", type=click.FloatRange(0), default=None,
-              help="Start of the steady window [s] (default: found from the flow through each arc).")
+@steady_from_option
 @domain_errors
 def dem_analyse(directory: Path, steady_from_s: float | None) -> None:
     """Reduce a run's dumps: velocity by angle, trajectory envelope, mass balance.
@@ -203,15 +220,19 @@ def _analyse(directory: Path, steady_from_s: float | None = None) -> None:
 
 # ---------------------------------------------------------------------------- comparison report
 @cli.command()
-@click.argument("cases", nargs=-1, required=True, type=click.Path(dir_okay=False, path_type=Path))
-@out_option
+@cases_argument
+@out_option()
 @click.option("--dem", "dem_dirs", multiple=True, metavar="DIR",
               help="DEM result directory of each case, in order (repeat once per case; NONE: no DEM for that case).")
 @click.option("--run-dem", is_flag=True, help="Run DEM for every case into OUT/dem_<n> (LIGGGHTS), then compare.")
+@liggghts_option
+@np_option
 @click.option("--mu-e", "mu_e", multiple=True, type=click.FloatRange(0, 1.5, min_open=True),
               help="Add a Roberts variant with this constant equivalent friction (repeatable).")
+@overwrite_option
 @domain_errors
-def compare(cases: tuple[Path, ...], out: Path, dem_dirs: tuple[str, ...], run_dem: bool, mu_e: tuple[float, ...]) -> None:
+def compare(cases: tuple[Path, ...], out: Path, dem_dirs: tuple[str, ...], run_dem: bool, liggghts: str | None,
+            n_procs: int, mu_e: tuple[float, ...], overwrite: bool) -> None:
     """Compare every method with the recordings of each case, in one HTML report.
 
     Per case and zone (hood, spoon, trajectory): Roberts (the case as written and each
@@ -236,36 +257,43 @@ def compare(cases: tuple[Path, ...], out: Path, dem_dirs: tuple[str, ...], run_d
     loaded = [load_case(c) for c in cases]
     recordings = [load_recordings(c) for c in loaded]
     dems = [None if d.upper() == "NONE" else read_dem_results(Path(d)) for d in dem_dirs] or [None] * len(loaded)
+    profile = None
     if run_dem:
-        from chutecli.analysis.dem_reduce import reduce_run
         from chutecli.dem.engine import EngineProfile
-        from chutecli.dem.run import run_dem as run_engine
-        from chutecli.report.outputs import write_dem_outputs
 
-        profile = EngineProfile.find()
-        dems = []
-        for i, case in enumerate(loaded, start=1):
-            directory = out / f"dem_{i}"
-            click.echo(f"running DEM for {case.name} in {directory} ...", err=True)
-            run_engine(case, directory, profile)
-            write_dem_outputs(reduce_run(directory))
-            dems.append(read_dem_results(directory))
-    ops = [compare_operating_point(i, case, recs, mu_e, dem)
-           for i, (case, recs, dem) in enumerate(zip(loaded, recordings, dems), start=1)]
-    files = write_report(ops, out)
+        profile = EngineProfile.find(liggghts, n_procs=n_procs)
+    with output_folder(out, overwrite=overwrite) as folder:
+        if profile is not None:
+            dems = [_run_and_reduce(case, folder / f"dem_{i}", out / f"dem_{i}", profile)
+                    for i, case in enumerate(loaded, start=1)]
+        ops = [compare_operating_point(i, case, recs, mu_e, dem)
+               for i, (case, recs, dem) in enumerate(zip(loaded, recordings, dems), start=1)]
+        files = write_report(ops, folder)
     for op in ops:
         for row in op.comparison.rows:
             if row.get("exit_error_pct") is not None and row.get("bins"):
                 click.echo(f"{op.case.name} | {row['zone']} | {row['method']}: exit error {row['exit_error_pct']:+.1f} %, "
                            f"RMSE {row['rmse_mps']:.3f} m/s")
-    for f in files:
-        log.info("wrote %s", f)
+    _log_written(files, folder, out)
     click.echo(f"report {out / 'report.html'}")
+
+
+def _run_and_reduce(case, directory: Path, shown: Path, profile):
+    """Run DEM of ``case`` into ``directory`` (shown to the user as ``shown``), reduce it, read its tables."""
+    from chutecli.analysis.dem_reduce import reduce_run
+    from chutecli.analysis.dem_tables import read_dem_results
+    from chutecli.dem.run import run_dem
+    from chutecli.report.outputs import write_dem_outputs
+
+    click.echo(f"running DEM for {case.name} in {shown} ...", err=True)
+    run_dem(case, directory, profile)
+    write_dem_outputs(reduce_run(directory))
+    return read_dem_results(directory)
 
 
 @cli.command()
 @cases_argument
-@out_option
+@out_option()
 @click.option("--dem", "dem_dirs", multiple=True, metavar="DIR",
               help="DEM result of each case, in order, as the baseline simulation (repeat once per case). "
                    "Default: Roberts' model and the discharge trajectory.")
@@ -273,12 +301,13 @@ def compare(cases: tuple[Path, ...], out: Path, dem_dirs: tuple[str, ...], run_d
               help="Only these candidate effects (repeatable). Default: the whole library.")
 @click.option("--confirm-dem", is_flag=True,
               help="Re-run DEM of every case with the chosen effect switched on and show before and after.")
-@click.option("--np", "n_procs", default=1, show_default=True, type=click.IntRange(1), help="MPI processes for --confirm-dem.")
-@click.option("--engine", default=None, help="LIGGGHTS executable for --confirm-dem (default: $CHUTE_LIGGGHTS, then PATH).")
-@click.option("--overwrite", is_flag=True, help="Let --confirm-dem replace earlier DEM runs in OUT.")
+@np_option
+@liggghts_option
+@overwrite_option
+@deprecated_engine_path
 @domain_errors
 def diagnose(cases: tuple[Path, ...], out: Path, dem_dirs: tuple[str, ...], effects: tuple[str, ...],
-             confirm_dem: bool, n_procs: int, engine: str | None, overwrite: bool) -> None:
+             confirm_dem: bool, n_procs: int, liggghts: str | None, overwrite: bool) -> None:
     """Locate where simulation and recordings part, name the physics left out, fit it.
 
     Uses every zone and operating point the CASES' recordings cover, jointly: an error
@@ -289,7 +318,8 @@ def diagnose(cases: tuple[Path, ...], out: Path, dem_dirs: tuple[str, ...], effe
     case files, their recordings and the given DEM results.
 
     Writes OUT/diagnosis.json, OUT/report.html (the comparison report with a diagnosis
-    section), residual and profile plots, and prints a plain-language summary.
+    section), residual and profile plots, and prints a plain-language summary. OUT is
+    written beside itself and swapped in at the end: a failure leaves no partial outputs.
 
     Example: chute diagnose cases/uow_hood_2mps_5tph.yaml cases/uow_hood_2mps_28tph.yaml --out out/diagnosis
     """
@@ -316,39 +346,43 @@ def diagnose(cases: tuple[Path, ...], out: Path, dem_dirs: tuple[str, ...], effe
     ops = operating_points(loaded, recordings, dems)
     result = run_diagnosis(ops, list(effects) or None)
 
-    confirmation = None
-    if confirm_dem:
-        if result.chosen() is None:
-            click.echo("no single effect chosen: nothing to confirm with DEM", err=True)
-        else:
-            from chutecli.analysis.confirm import confirm_with_dem
-            from chutecli.analysis.dem_reduce import reduce_run
-            from chutecli.dem.engine import EngineProfile
-            from chutecli.dem.run import run_dem
-            from chutecli.report.outputs import write_dem_outputs
+    profile = None
+    if confirm_dem and result.chosen() is not None:
+        from chutecli.dem.engine import EngineProfile
 
-            profile = EngineProfile.find(engine, n_procs=n_procs)
+        profile = EngineProfile.find(liggghts, n_procs=n_procs)
+    elif confirm_dem:
+        click.echo("no single effect chosen: nothing to confirm with DEM", err=True)
 
-            def run(case, directory):
-                click.echo(f"running DEM for {case.name} in {directory} ...", err=True)
-                run_dem(case, directory, profile, overwrite=overwrite)
-
-            chosen = result.chosen()
-            confirmation = confirm_with_dem(result, chosen.effect, chosen.value, out, run,
-                                            lambda directory: write_dem_outputs(reduce_run(directory)))
-
-    plots = diagnosis_plots(result)
-    section = diagnosis_section(result, plots, confirmation)
-    files = write_diagnosis(result, out, plots, confirmation)
-    compared = [compare_operating_point(i, case, recs, (), dem)
-                for i, (case, recs, dem) in enumerate(zip(loaded, recordings, dems), start=1)]
-    files += write_report(compared, out, section)
+    with output_folder(out, overwrite=overwrite) as folder:
+        confirmation = _confirm(result, folder, out, profile) if profile is not None else None
+        plots = diagnosis_plots(result)
+        section = diagnosis_section(result, plots, confirmation)
+        files = write_diagnosis(result, folder, plots, confirmation)
+        compared = [compare_operating_point(i, case, recs, (), dem)
+                    for i, (case, recs, dem) in enumerate(zip(loaded, recordings, dems), start=1)]
+        files += write_report(compared, folder, section)
     for line in result.summary_lines:
         click.echo(line)
     if confirmation:
         for r in confirmation["rows"]:
             click.echo(f"  DEM with {confirmation['effect']}: {r['operating_point']} {r['zone']}: RMSE "
                        f"{r['rmse_before']:.3f} -> {r['rmse_after']:.3f} (RMS z {r['z_rms_before']:.2f} -> {r['z_rms_after']:.2f})")
-    for f in files:
-        log.info("wrote %s", f)
+    _log_written(files, folder, out)
     click.echo(f"verdict {result.verdict}; report {out / 'report.html'}")
+
+
+def _confirm(result, folder: Path, out: Path, profile) -> dict:
+    """``diagnose --confirm-dem``: DEM with the chosen effect, runs made in ``folder`` (to be ``out``)."""
+    from chutecli.analysis.confirm import confirm_with_dem
+    from chutecli.analysis.dem_reduce import reduce_run
+    from chutecli.dem.run import run_dem
+    from chutecli.report.outputs import write_dem_outputs
+
+    def run(case, directory):
+        click.echo(f"running DEM for {case.name} in {out / Path(directory).relative_to(folder)} ...", err=True)
+        run_dem(case, directory, profile)
+
+    chosen = result.chosen()
+    return confirm_with_dem(result, chosen.effect, chosen.value, folder, run,
+                            lambda directory: write_dem_outputs(reduce_run(directory)))

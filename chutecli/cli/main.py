@@ -87,29 +87,29 @@ def domain_errors(func):
 
 
 class ChuteGroup(click.Group):
-    """The root group: an error outside any command (an option's callback) is one line too."""
+    """The root group: errors outside a command's body (a bad option, an option's callback)
+    are one line too."""
 
     def invoke(self, ctx):
         try:
             return super().invoke(ctx)
         except ChuteError as exc:
             raise ChuteClickException(exc) from None
+        except click.UsageError as exc:  # a bad option or argument of a command: one line, exit 2
+            where = exc.ctx.command_path if exc.ctx is not None else "chute"
+            raise ChuteClickException(f"{_one_line(exc.format_message())} (see '{where} --help')",
+                                      exit_code=exc.exit_code) from None
         except (click.exceptions.ClickException, click.exceptions.Exit, click.exceptions.Abort, KeyboardInterrupt):
             raise
         except Exception as exc:  # noqa: BLE001
             raise internal_error(exc, None) from None
 
 
-# Shared options, defined once so that every command spells them alike.
-case_argument = click.argument("case", type=click.Path(dir_okay=False, path_type=Path))
-cases_argument = click.argument("cases", nargs=-1, required=True, type=click.Path(dir_okay=False, path_type=Path))
-out_option = click.option(
-    "--out",
-    "out",
-    required=True,
-    type=click.Path(file_okay=False, path_type=Path),
-    help="Folder for the outputs (created if missing).",
-)
+# The shared options live in chutecli.cli.options; these names stay for the modules that import them here.
+from chutecli.cli.options import case_argument, cases_argument, quiet_option, verbose_option  # noqa: E402,F401
+from chutecli.cli.options import out_option as _out_option  # noqa: E402
+
+out_option = _out_option()
 
 
 def progress_printer():
@@ -139,8 +139,8 @@ def _configure_logging(verbose: int, quiet: int) -> None:
 @click.group(cls=ChuteGroup, context_settings={"help_option_names": ["-h", "--help"]},
              epilog="Exit status: " + "; ".join(f"{code} {what}" for code, what in EXIT_STATUSES.items()) + ".")
 @click.version_option(__version__, prog_name="chute")
-@click.option("-v", "--verbose", count=True, help="More messages (repeat for debug output).")
-@click.option("-q", "--quiet", count=True, help="Fewer messages (errors only with -q).")
+@verbose_option
+@quiet_option
 def cli(verbose: int, quiet: int) -> None:
     """Design hood-and-spoon belt-conveyor transfers from one YAML case file.
 

@@ -19,16 +19,25 @@ from __future__ import annotations
 
 import json
 import math
-import shutil
 import sys
 import time
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Optional
 
 import click
 
-from chutecli.cli.main import case_argument, cli, domain_errors, out_option, progress_printer
-from chutecli.errors import OptionError, OutputExistsError
+from chutecli.cli.main import cli, domain_errors, progress_printer
+from chutecli.cli.options import (
+    case_argument,
+    liggghts_option,
+    np_option,
+    out_option,
+    overwrite_option,
+    steady_from_option,
+    timeout_option,
+)
+from chutecli.errors import OptionError
 
 #: ``--seed N`` becomes the DEM insertion seed DEM_SEED_BASE + DEM_SEED_STRIDE * N.  The deck
 #: turns a seed into the next primes above max(seed, 10007) (LIGGGHTS wants primes above
@@ -142,127 +151,121 @@ def _reused_truth(dem_from: Path, case, effect: Optional[tuple[str, float]]) -> 
 
 
 def _check_out(out: Path, dem_from: Optional[Path], overwrite: bool) -> None:
+    from chutecli.io import check_output_folder
+
     if dem_from is not None and out.resolve() in (dem_from.resolve(), *dem_from.resolve().parents):
         raise OptionError("--dem-from", f"{dem_from} lies inside --out {out}: write the resampled recordings elsewhere")
-    if out.exists() and any(out.iterdir()):
-        if not overwrite:
-            raise OutputExistsError(f"{out} already holds files; choose a new --out or pass --overwrite")
-        for name in ("recordings", "dem"):
-            shutil.rmtree(out / name, ignore_errors=True)
-        for name in ("case.yaml", "truth.json"):
-            (out / name).unlink(missing_ok=True)
+    check_output_folder(out, overwrite=overwrite)
 
 
-@cli.command()
-@case_argument
-@out_option
-@click.option("--effect", metavar="NAME=VALUE",
-              help="Effect to conceal in the DEM run, e.g. air_drag=1.0 (see chutecli/analysis/effects.py). "
-                   "Default: none (a null: only the seed differs).")
-@click.option("--seed", type=click.IntRange(1, MAX_SEED), default=1, show_default=True,
-              help=f"Seeds the sampling and, as {DEM_SEED_BASE} + {DEM_SEED_STRIDE} x SEED, the DEM insertion.")
-@click.option("--np", "n_procs", type=click.IntRange(1, 4096), default=1, show_default=True,
-              help="MPI processes of the DEM run.")
-@click.option("--n-per-bin", type=click.IntRange(1, 10**6), default=14, show_default=True,
-              help="Most distinct tracked particles per 5 deg bin (Table 2 counts 8-31).")
-@click.option("--speed-noise-mps", type=click.FloatRange(0, 10), default=None,
-              help="Tracking noise per velocity component [m/s]. Default: sqrt(2) x 0.5 mm / 5 ms = 0.141.")
-@click.option("--dem-from", type=click.Path(file_okay=False, exists=True, path_type=Path),
-              help="Reuse this DEM run directory instead of running (resample it with another --seed).")
-@click.option("--steady-from", "steady_from_s", type=click.FloatRange(0), default=None,
-              help="Start of the steady window [s] (default: found from the flow, as 'chute dem analyse' does).")
-@click.option("--overwrite", is_flag=True, help="Replace the results already in --out.")
-@domain_errors
-def synth(case: Path, out: Path, effect: Optional[str], seed: int, n_procs: int, n_per_bin: int,
-          speed_noise_mps: Optional[float], dem_from: Optional[Path], steady_from_s: Optional[float],
-          overwrite: bool) -> None:
-    """Synthetic recordings of CASE from a DEM run with an effect concealed in it.
+@dataclass
+class SynthPlan:
+    """Everything ``chute synth`` will do, checked before anything is written."""
 
-    Runs DEM on CASE with --effect switched on (none: a null) and a new insertion seed,
-    samples the run the way the rig records (a few tracked particles per 5 deg bin with
-    tracking noise; the free stream's envelope read off a grid) and writes OUT/case.yaml
-    (CASE unchanged but for its recordings, which name OUT/recordings/*.csv), the sealed
-    OUT/truth.json (how they were made: chute diagnose never reads it) and the run in OUT/dem.
+    case: Any  # the loaded Case
+    settings: Any  # SamplingSettings
+    truth_run: dict  # effect, value, DEM overrides, insertion seed (and where they were read from)
+    run_case: Any = None  # the case DEM runs (None: a reused run)
+    profile: Any = None  # the EngineProfile (None: a reused run)
 
-    Example: chute synth cases/diagnose/smoke_transfer.yaml --out out/synth/drag --effect air_drag=1.0 --seed 7
-    """
-    import numpy as np
 
-    from chutecli import __version__
-    from chutecli.analysis.dem_reduce import reduce_run
-    from chutecli.analysis.effects import EFFECTS
-    from chutecli.analysis.synth import SamplingSettings, settings_record, synthesize, write_recordings
-    from chutecli.report.outputs import write_dem_outputs, write_json
+def _plan(case: Path, effect: Optional[str], seed: int, n_procs: int, n_per_bin: int,
+          speed_noise_mps: Optional[float], dem_from: Optional[Path], liggghts: Optional[str],
+          timeout_s: Optional[float]) -> SynthPlan:
+    """Step 1: load and check everything that can be refused (exit 2 or 3) before any output exists."""
+    from chutecli.analysis.synth import SamplingSettings
     from chutecli.spec.loader import load_case
-    from chutecli.spec.overrides import with_overrides, write_case
+    from chutecli.spec.overrides import with_overrides
 
-    started = time.monotonic()
-    # --- everything that can be refused is checked before anything is written
     loaded = load_case(case)
     concealed = parse_effect(effect)
     settings = SamplingSettings(n_per_bin=n_per_bin, min_per_bin=min(SamplingSettings().min_per_bin, n_per_bin),
                                 **({} if speed_noise_mps is None else {"speed_noise_mps": speed_noise_mps}))
     if dem_from is not None:
-        truth_run = _reused_truth(dem_from, loaded, concealed)
-        run_case = None
-    else:
-        overrides = {**effect_overrides(loaded, concealed), "dem.seed": dem_seed(seed)}
-        run_case = with_overrides(loaded, overrides)
-        from chutecli.dem.deck import render_deck
-        from chutecli.dem.engine import EngineProfile
+        return SynthPlan(loaded, settings, _reused_truth(dem_from, loaded, concealed))
+    from chutecli.dem.deck import render_deck
+    from chutecli.dem.engine import EngineProfile
 
-        render_deck(run_case, n_procs=n_procs)  # a deck the effect makes invalid is refused now
-        profile = EngineProfile.find(n_procs=n_procs)
-        truth_run = {"effect": "none" if concealed is None else concealed[0],
-                     "value": None if concealed is None else concealed[1],
-                     "dem_overrides": overrides, "dem_seed": dem_seed(seed)}
-    _check_out(out, dem_from, overwrite)
+    overrides = {**effect_overrides(loaded, concealed), "dem.seed": dem_seed(seed)}
+    run_case = with_overrides(loaded, overrides)
+    render_deck(run_case, n_procs=n_procs)  # a deck the effect makes invalid is refused now
+    profile = EngineProfile.find(liggghts, n_procs=n_procs, timeout_s=timeout_s)
+    truth_run = {"effect": "none" if concealed is None else concealed[0],
+                 "value": None if concealed is None else concealed[1],
+                 "dem_overrides": overrides, "dem_seed": dem_seed(seed)}
+    return SynthPlan(loaded, settings, truth_run, run_case, profile)
 
-    # --- the DEM run (or the one reused), reduced
-    wall = None
-    if run_case is not None:
-        from chutecli.dem.run import run_dem
 
-        dem_dir = out / "dem"
-        click.echo(f"running DEM in {dem_dir} ...", err=True)
-        manifest = run_dem(run_case, dem_dir, profile, on_progress=progress_printer())
-        if sys.stderr.isatty():
-            click.echo("", err=True)
-        wall = manifest.wall_time_s
+def _run_dem(plan: SynthPlan, dem_dir: Path, shown: Path, seed: int, steady_from_s: Optional[float]):
+    """Step 2 (a new run): DEM with the effect, marked and reduced before it is swapped in at ``dem_dir``."""
+    from chutecli.analysis.dem_reduce import reduce_run
+    from chutecli.dem.run import run_dem
+    from chutecli.io import write_json
+    from chutecli.report.outputs import write_dem_outputs
+    from chutecli.spec.overrides import write_case
+
+    def finish(directory: Path, manifest) -> None:
         # run_dem copies the case *file* (the original); the run's own case is the changed one
-        write_case(run_case, dem_dir / "case.yaml", header="SEALED: the case this DEM run simulated (effect and seed "
-                   "included). chute diagnose must never read it.")
-        (dem_dir / DEM_MARKER).write_text(json.dumps({**truth_run, "seed": seed}, indent=2) + "\n")
-        result = reduce_run(dem_dir, steady_from_s=steady_from_s)
-        write_dem_outputs(result)
-    else:
-        dem_dir = dem_from
-        result = reduce_run(dem_dir, steady_from_s=steady_from_s)
+        write_case(plan.run_case, directory / "case.yaml", header="SEALED: the case this DEM run simulated (effect "
+                   "and seed included). chute diagnose must never read it.")
+        write_json(directory / DEM_MARKER, {**plan.truth_run, "seed": seed}, stamp=False)
 
-    rng = np.random.default_rng(seed)
-    rec = synthesize(result, rng, settings)
+    click.echo(f"running DEM in {shown} ...", err=True)
+    manifest = run_dem(plan.run_case, dem_dir, plan.profile, on_progress=progress_printer(), before_swap=finish)
+    if sys.stderr.isatty():
+        click.echo("", err=True)
+    result = reduce_run(dem_dir, steady_from_s=steady_from_s)
+    write_dem_outputs(result)
+    return result, manifest.wall_time_s
+
+
+def _sample(result, seed: int, settings, dem_dir: Path):
+    """Step 3: record the run the way the rig records."""
+    import numpy as np
+
+    from chutecli.analysis.synth import synthesize
+    from chutecli.errors import EngineError
+
+    rec = synthesize(result, np.random.default_rng(seed), settings)
     if not rec.zones:
-        from chutecli.errors import EngineError
-
         raise EngineError(f"{dem_dir}: the run's steady window holds no liner-layer samples and no free stream "
                           "to record")
+    return rec
 
-    # --- outputs: recordings, the case that names them, the sealed truth
+
+def _write_recordings(plan: SynthPlan, rec, folder: Path) -> tuple[dict, list[dict]]:
+    """Step 4: the recordings and the case that names them (what chute diagnose is given)."""
+    from chutecli import __version__
+    from chutecli.analysis.synth import write_recordings
+    from chutecli.spec.loader import load_case
+    from chutecli.spec.overrides import with_overrides, write_case
+
     header = [f"SYNTHETIC recording made by chute synth (chute {__version__}) from a DEM run of the case, "
-              "sampled the way the rig records:", *settings.describe(),
+              "sampled the way the rig records:", *plan.settings.describe(),
               "how the run was made is sealed in truth.json (chute diagnose never reads it)"]
-    files = write_recordings(rec, out / "recordings", header)
+    files = write_recordings(rec, folder / "recordings", header)
     recordings = [{"zone": zone, "file": f"recordings/{files[zone].name}", "label": f"synthetic {zone}"}
                   for zone in rec.zones]
-    synthetic_case = with_overrides(loaded, {"recordings": recordings})
-    write_case(synthetic_case, out / "case.yaml", recordings_from=out, header=(
+    synthetic_case = with_overrides(plan.case, {"recordings": recordings})
+    write_case(synthetic_case, folder / "case.yaml", recordings_from=folder, header=(
         f"Synthetic recordings made by chute synth (chute {__version__}) from a DEM run of this case.\n"
         "The case is the one chute synth was given, unchanged but for its recordings.\n"
         "How the recordings were made is sealed in truth.json; chute diagnose never reads it."))
-    load_case(out / "case.yaml")  # what was written must be what `chute check` accepts
+    load_case(folder / "case.yaml")  # what was written must be what `chute check` accepts
+    return files, recordings
 
+
+def _truth(plan: SynthPlan, case: Path, seed: int, rec, recordings: list[dict], result, dem_dir: Path,
+           dem_from: Optional[Path], wall: Optional[float], started: float, steady_from_s: Optional[float]) -> dict:
+    """Step 5: the sealed record of how the recordings were made."""
+    import numpy as np
+
+    from chutecli.analysis.effects import EFFECTS
+    from chutecli.analysis.synth import settings_record
+
+    truth_run, loaded = plan.truth_run, plan.case
     e = EFFECTS.get(truth_run["effect"])
-    truth = {
+    return {
         "sealed": SEALED,
         "case": str(case),
         "effect": truth_run["effect"],
@@ -288,13 +291,64 @@ def synth(case: Path, out: Path, effect: Optional[str], seed: int, n_procs: int,
             "steady_window_given": steady_from_s is not None,
             "warnings": result.warnings,
         },
-        "sampling": settings_record(settings),
+        "sampling": settings_record(plan.settings),
         "recordings": {zone: {"file": recordings[i]["file"],
                               "rows": int(rec.envelope.x_m.size if zone == "trajectory" else rec.tables[zone].theta_deg.size),
                               "readings": None if zone == "trajectory" else int(np.nansum(rec.tables[zone].n))}
                        for i, zone in enumerate(rec.zones)},
     }
-    write_json(out / "truth.json", truth)
+
+
+@cli.command()
+@case_argument
+@out_option()
+@click.option("--effect", metavar="NAME=VALUE",
+              help="Effect to conceal in the DEM run, e.g. air_drag=1.0 (see chutecli/analysis/effects.py). "
+                   "Default: none (a null: only the seed differs).")
+@click.option("--seed", type=click.IntRange(1, MAX_SEED), default=1, show_default=True,
+              help=f"Seeds the sampling and, as {DEM_SEED_BASE} + {DEM_SEED_STRIDE} x SEED, the DEM insertion.")
+@np_option
+@liggghts_option
+@timeout_option
+@click.option("--n-per-bin", type=click.IntRange(1, 10**6), default=14, show_default=True,
+              help="Most distinct tracked particles per 5 deg bin (Table 2 counts 8-31).")
+@click.option("--speed-noise-mps", type=click.FloatRange(0, 10), default=None,
+              help="Tracking noise per velocity component [m/s]. Default: sqrt(2) x 0.5 mm / 5 ms = 0.141.")
+@click.option("--dem-from", type=click.Path(file_okay=False, exists=True, path_type=Path),
+              help="Reuse this DEM run directory instead of running (resample it with another --seed).")
+@steady_from_option
+@overwrite_option
+@domain_errors
+def synth(case: Path, out: Path, effect: Optional[str], seed: int, n_procs: int, liggghts: Optional[str],
+          timeout_s: Optional[float], n_per_bin: int, speed_noise_mps: Optional[float], dem_from: Optional[Path],
+          steady_from_s: Optional[float], overwrite: bool) -> None:
+    """Synthetic recordings of CASE from a DEM run with an effect concealed in it.
+
+    Runs DEM on CASE with --effect switched on (none: a null) and a new insertion seed,
+    samples the run the way the rig records (a few tracked particles per 5 deg bin with
+    tracking noise; the free stream's envelope read off a grid) and writes OUT/case.yaml
+    (CASE unchanged but for its recordings, which name OUT/recordings/*.csv), the sealed
+    OUT/truth.json (how they were made: chute diagnose never reads it) and the run in OUT/dem.
+
+    Example: chute synth cases/diagnose/smoke_transfer.yaml --out out/synth/drag --effect air_drag=1.0 --seed 7
+    """
+    from chutecli.analysis.dem_reduce import reduce_run
+    from chutecli.io import output_folder, write_json
+
+    started = time.monotonic()
+    plan = _plan(case, effect, seed, n_procs, n_per_bin, speed_noise_mps, dem_from, liggghts, timeout_s)
+    _check_out(out, dem_from, overwrite)
+    with output_folder(out, overwrite=overwrite) as folder:
+        if plan.run_case is not None:
+            dem_dir = out / "dem"
+            result, wall = _run_dem(plan, folder / "dem", dem_dir, seed, steady_from_s)
+        else:
+            dem_dir, wall = dem_from, None
+            result = reduce_run(dem_dir, steady_from_s=steady_from_s)
+        rec = _sample(result, seed, plan.settings, dem_dir)
+        files, recordings = _write_recordings(plan, rec, folder)
+        truth = _truth(plan, case, seed, rec, recordings, result, dem_dir, dem_from, wall, started, steady_from_s)
+        write_json(folder / "truth.json", truth)
     for zone in rec.zones:
-        click.echo(f"  {zone}: {truth['recordings'][zone]['rows']} rows -> {files[zone]}")
+        click.echo(f"  {zone}: {truth['recordings'][zone]['rows']} rows -> {out / files[zone].relative_to(folder)}")
     click.echo(f"synthetic case {out / 'case.yaml'} (sealed: {out / 'truth.json'}, {dem_dir})")

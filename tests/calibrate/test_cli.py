@@ -152,7 +152,7 @@ def test_table3_factorial_with_roberts(tmp_path):
 
 
 def test_parallel_local_sweep_equals_serial(tmp_path):
-    args = ["sweep", HOOD, "--vary", "liners.polystone.wall_friction=0.282,0.35,0.45", "--engine", "roberts"]
+    args = ["sweep", HOOD, "--vary", "liners.polystone.wall_friction=0.282,0.35,0.45", "--model", "roberts"]
     assert run(*args, "--out", tmp_path / "a").exit_code == 0
     assert run(*args, "--out", tmp_path / "b", "--jobs", "2").exit_code == 0
     a, b = (pd.read_csv(tmp_path / x / "sweep.csv") for x in "ab")
