@@ -213,8 +213,10 @@ def output_folder(out: Path, *, overwrite: bool, option: str = "--out", keep_on_
     except EngineError as exc:
         if keep_on_engine_failure and holds_results(new):
             kept = keep_failed(new, out)
-            raise EngineError(f"{_retarget(str(exc), new, kept)}; the failed run is kept in {kept}"
-                              + (f" ({out} still holds the earlier result)" if kept != out else "")) from None
+            text = _retarget(str(exc), new, kept)
+            if str(kept) not in text:
+                text += f"; the failed run is kept in {kept}"
+            raise EngineError(text + (f" ({out} still holds the earlier result)" if kept != out else "")) from None
         shutil.rmtree(new, ignore_errors=True)
         raise
     except BaseException:

@@ -127,7 +127,7 @@ def test_ctrl_c_stops_the_engine_and_keeps_the_logs(tmp_path):
     output, _ = proc.communicate(timeout=60)
     assert proc.returncode == 3, output
     assert "interrupted: the engine was stopped; logs kept in" in output
-    assert f"the failed run is kept in {out}" in output  # nothing was at OUT: the failed run is put there
+    assert f"logs kept in {out}" in output  # nothing was at OUT: the failed run is put there
     assert not list(tmp_path.glob(".interrupted.*"))
     assert "Traceback" not in output
     assert "LIGGGHTS" in (out / "screen.log").read_text()
