@@ -14,6 +14,7 @@ stream reaches the first surface needs the trajectory models:
 
 from __future__ import annotations
 
+import math
 import re
 from pathlib import Path
 from typing import Any
@@ -84,6 +85,8 @@ def _describe(error: dict) -> str:
         return "missing required key"
     if kind == "extra_forbidden":
         return "unknown key (check the spelling and the unit suffix)"
+    if isinstance(given, float) and not math.isfinite(given):
+        return f"expected a finite number, got {shown}"
     if kind in _BOUNDS:
         key, words = _BOUNDS[kind]
         bound = ctx.get(key)
@@ -93,6 +96,8 @@ def _describe(error: dict) -> str:
         return f"expected {_EXPECTED[kind]}, got {shown}"
     if kind == "string_pattern_mismatch" and ctx.get("pattern") == IDENTIFIER_PATTERN:
         return f"expected a name (a letter, then letters, digits or _, at most 64), got {shown}"
+    if kind in ("too_short", "too_long") and isinstance(given, str):
+        kind = "string_" + kind
     if kind in ("too_short", "too_long"):
         if "min_length" in ctx:
             return f"expected at least {ctx['min_length']} item(s), got {ctx.get('actual_length')}"

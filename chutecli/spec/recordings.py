@@ -184,9 +184,9 @@ def _binned(path: Path, zone: str, data: dict[str, np.ndarray], line_of: list[in
         angles = ", ".join(f"{t:g}" for t in theta[empty])
         notes = (f"{path.name}: {int(empty.sum())} bin(s) with n = 0 dropped (theta {angles} deg): "
                  "they measured nothing",)
-        log.warning(notes[0])
         if empty.all():
             raise CaseError(path, "", "every bin has n = 0: the file holds no measurement")
+        log.warning(notes[0])
     keep = ~empty
     std = data.get("v_std_mps")
     table = VelocityTable(zone, theta[keep], avg[keep], lo[keep], hi[keep], None if std is None else std[keep],
