@@ -3,15 +3,19 @@
 Each mutant is one shipped case with one to three random changes (a number replaced by
 ``.inf``, ``nan``, 0, a negative, 1e30, 1e308, 5e-4, a tiny or huge value; a value
 swapped for another type; a key deleted; an angle pushed to or past its extremes; a
-hostile string).  Every mutant goes through ``chute check``; a mutant that ``check``
-accepts then goes through ``flow`` and ``trajectory`` (and, for a share of them, through
-``compare`` and ``diagnose``), each with its outputs in a temporary folder.
+hostile string).  Every mutant goes through ``chute check`` (click's CliRunner,
+in-process).  A mutant that ``check`` accepts then goes through what ``flow`` and
+``trajectory`` compute (the library calls behind them: Roberts' flow with its table and
+summary, every trajectory method with its table), and, every ``--cli-every``-th of them,
+through the ``flow``, ``trajectory``, ``compare`` and ``diagnose`` commands themselves
+with their outputs in a temporary folder (writing the plots costs about a second a
+command, so not every mutant can take that path on a shared 2-core machine).
 
 An outcome is one of: exit 0, a refusal (exit 2 with a one-line message) or a bug (any
 other exit status, or an uncaught exception).  The campaign passes when there are no
 bugs.  Run::
 
-    nice -n 10 .venv/bin/python benchmarks/fuzz_campaign.py --mutants 10000 --slow-every 50
+    nice -n 10 .venv/bin/python benchmarks/fuzz_campaign.py --mutants 10000 --cli-every 10 --slow-every 40
 
 It prints the counts per command and outcome and the first traceback of each distinct
 crash site (file:line of the innermost chute frame).
@@ -148,6 +152,34 @@ class Campaign:
         self.sites: dict[str, list] = defaultdict(list)
         self.multiline: list[str] = []
 
+    def library(self, case_path: Path, mutant_notes: list[str]) -> None:
+        """What ``flow`` and ``trajectory`` compute, without writing outputs."""
+        from chutecli.errors import CaseError
+        from chutecli.predict.trajectory import study_trajectories
+        from chutecli.predict.transfer import predict_flow
+        from chutecli.spec.loader import load_case
+        from chutecli.spec.recordings import load_recordings
+
+        case = load_case(case_path)
+        recordings = load_recordings(case)
+        for name, job in (("flow (library)", lambda: predict_flow(case, recordings=recordings)),
+                          ("trajectory (library)", lambda: study_trajectories(case, recordings=recordings))):
+            if name.startswith("flow") and case.hood is None and case.spoon is None:
+                continue
+            try:
+                result = job()
+                result.table()
+                result.summary()
+                self.counts[(name, "ok")] += 1
+            except CaseError:
+                self.counts[(name, "refused")] += 1
+            except Exception:  # noqa: BLE001 - every other exception is what the campaign counts
+                exc_info = sys.exc_info()
+                site = crash_site(exc_info)
+                self.counts[(name, "bug")] += 1
+                if len(self.sites[site]) < 3:
+                    self.sites[site].append((name, mutant_notes, "".join(traceback.format_exception(*exc_info))[-1500:]))
+
     def run(self, command: str, args: list[str], mutant_notes: list[str]) -> int:
         result = self.runner.invoke(cli, [command, *args], catch_exceptions=True)
         code = result.exit_code
@@ -176,6 +208,8 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--mutants", type=int, default=1000)
     parser.add_argument("--seed", type=int, default=12)
+    parser.add_argument("--cli-every", type=int, default=1,
+                        help="run the flow and trajectory commands on every N-th mutant that check accepts")
     parser.add_argument("--slow-every", type=int, default=0,
                         help="also run compare and diagnose on every N-th mutant that check accepts (0: never)")
     parser.add_argument("--time-limit", type=float, default=0, help="stop after this many seconds (0: no limit)")
@@ -202,15 +236,18 @@ def main(argv=None) -> int:
             if campaign.run("check", [str(path)], notes) != 0:
                 continue
             accepted += 1
-            campaign.run("flow", [str(path), "--out", f"{tmp}/out_flow"], notes)
-            campaign.run("trajectory", [str(path), "--out", f"{tmp}/out_traj"], notes)
+            campaign.library(path, notes)
+            if accepted % args.cli_every == 0:
+                campaign.run("flow", [str(path), "--out", f"{tmp}/out_flow_{i}"], notes)
+                campaign.run("trajectory", [str(path), "--out", f"{tmp}/out_traj_{i}"], notes)
             if args.slow_every and accepted % args.slow_every == 0:
-                campaign.run("compare", [str(path), "--out", f"{tmp}/out_cmp"], notes)
-                campaign.run("diagnose", [str(path), "--out", f"{tmp}/out_diag"], notes)
+                campaign.run("compare", [str(path), "--out", f"{tmp}/out_cmp_{i}"], notes)
+                campaign.run("diagnose", [str(path), "--out", f"{tmp}/out_diag_{i}"], notes)
             if (i + 1) % 500 == 0:
                 print(f"{i + 1} mutants, {time.perf_counter() - t0:.0f} s", file=sys.stderr, flush=True)
     elapsed = time.perf_counter() - t0
-    print(f"mutants: {done} (seed {args.seed}), accepted by check: {accepted}, {elapsed:.0f} s")
+    print(f"mutants: {done} (seed {args.seed}), accepted by check: {accepted}, {elapsed:.0f} s wall; "
+          f"commands on every {args.cli_every}-th accepted, compare/diagnose on every {args.slow_every or 'no'}-th")
     for (command, outcome), n in sorted(campaign.counts.items()):
         print(f"  {command:10s} {outcome:8s} {n}")
     bugs = sum(n for (c, o), n in campaign.counts.items() if o not in ("ok", "refused"))
