@@ -1157,18 +1157,9 @@ def straight_flow(
     mu_of = _mu_function(mu_w, kv, q, rho, equivalent_friction)
     alpha = math.radians(alpha_deg)
     sa, ca = math.sin(alpha), math.cos(alpha)
-    u_stall = STALL_SPEED_MPS**2
     closed = equivalent_friction is not None and terminal_velocity_mps is None
-
     if closed:
-        mu = float(equivalent_friction)
-        accel = 2.0 * g * (sa - mu * ca)  # d(v^2)/ds, constant
-        stall_s = -v_in**2 / accel if accel < 0.0 else math.inf
-        s_exit = min(length, stall_s)
-        stalled = stall_s <= length
-        s = np.linspace(0.0, s_exit, n)
-        v = np.sqrt(np.clip(v_in**2 + accel * s, 0.0, None))
-        v_exit = 0.0 if stalled else float(v[-1])
+        s, v, stalled = _straight_closed_form(length, v_in, 2.0 * g * (sa - float(equivalent_friction) * ca), n)
     else:
         if v_in <= STALL_SPEED_MPS:
             raise ValueError(
@@ -1176,26 +1167,14 @@ def straight_flow(
                 "equivalent_friction is given without drag"
             )
 
-        def rhs(s_: float, y: NDArray[np.float64]) -> list[float]:
+        def du_ds(s_: float, y: NDArray[np.float64]) -> list[float]:
             u = y[0]
-            vv = math.sqrt(max(u, u_stall))
-            mu_ = mu_of(vv, width(s_))
+            mu_ = mu_of(math.sqrt(max(u, STALL_SPEED_MPS**2)), width(s_))
             return [2.0 * g * (sa - mu_ * ca) - 2.0 * g * drag * u]
 
-        def stall_event(s_, y):
-            return y[0] - u_stall
-
-        stall_event.terminal = True
-        stall_event.direction = -1.0
-        sol = solve_ivp(rhs, (0.0, length), [v_in**2], method=_ODE_METHOD, rtol=_RTOL,
-                        atol=_ATOL, dense_output=True, events=[stall_event])
-        if sol.status < 0:
-            raise RuntimeError(f"straight_flow integration failed: {sol.message}")
-        stalled = sol.t_events[0].size > 0
-        s_exit = float(sol.t_events[0][0]) if stalled else length
-        s = np.linspace(0.0, s_exit, n)
-        v = np.sqrt(np.clip(sol.sol(s)[0], 0.0, None))
-        v_exit = 0.0 if stalled else float(v[-1])
+        s, v, stalled = _straight_ode(length, v_in, du_ds, n)
+    s_exit = float(s[-1])
+    v_exit = 0.0 if stalled else float(v[-1])
 
     b = np.array([width(x) for x in s])
     v_safe = np.maximum(v, STALL_SPEED_MPS)
@@ -1210,14 +1189,37 @@ def straight_flow(
         mu_e=mu_arr,
         width_m=b,
         ended="stalled" if stalled else "exit",
-        end_s_m=float(s_exit),
+        end_s_m=s_exit,
         end_speed_mps=v_exit,
         exit_direction=(ca, -sa),
         exit_angle_deg=alpha_deg,
         stalled=stalled,
-        stall_s_m=float(s_exit) if stalled else None,
+        stall_s_m=s_exit if stalled else None,
         closed_form=closed,
     )
+
+
+def _straight_closed_form(length: float, v_in: float, accel: float, n: int):
+    """(s, v, stalled) of v^2 = v_0^2 + accel s, accel = d(v^2)/ds constant, up to the end or the stall."""
+    stall_s = -v_in**2 / accel if accel < 0.0 else math.inf
+    s = np.linspace(0.0, min(length, stall_s), n)
+    return s, np.sqrt(np.clip(v_in**2 + accel * s, 0.0, None)), stall_s <= length
+
+
+def _straight_ode(length: float, v_in: float, du_ds, n: int):
+    """(s, v, stalled) of the ODE in u = v^2 along the chute, stopped at :data:`STALL_SPEED_MPS`."""
+    def stall_event(s_, y):
+        return y[0] - STALL_SPEED_MPS**2
+
+    stall_event.terminal = True
+    stall_event.direction = -1.0
+    sol = solve_ivp(du_ds, (0.0, length), [v_in**2], method=_ODE_METHOD, rtol=_RTOL,
+                    atol=_ATOL, dense_output=True, events=[stall_event])
+    if sol.status < 0:
+        raise RuntimeError(f"straight_flow integration failed: {sol.message}")
+    stalled = sol.t_events[0].size > 0
+    s = np.linspace(0.0, float(sol.t_events[0][0]) if stalled else length, n)
+    return s, np.sqrt(np.clip(sol.sol(s)[0], 0.0, None)), stalled
 
 
 # ----------------------------------------------------------------------------
