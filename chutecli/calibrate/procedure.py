@@ -461,40 +461,54 @@ def calibrate(case: Case, test: str, measured: MeasuredSet, out: Path, profile: 
         result.quantities.append(analyse_quantity(item.quantity, item.value, item.uncertainty, vals, sims, kind))
     for v, m in runs.items():
         result.flags.extend(f"run at {v:g}: {f}" for f in m.flags)
-    used = [q for q in result.quantities if q.determinable and q.parameter is not None]
-    if used:
-        p, s = combine_estimates([q.parameter for q in used], [q.parameter_uncertainty for q in used])
-        lo, hi = check_parameter(case, parameter)
-        clipped = min(max(p, lo), hi)
-        result.clipped = clipped != p
-        result.overall = round(clipped, DECIMALS)
-        result.overall_uncertainty = s
-        result.unweighted_mean = float(np.mean([q.parameter for q in used]))
-        if result.clipped:
-            result.flags.append(f"the combined value {p:.3g} lies outside {lo:g}..{hi:g}: clipped")
-    else:
-        result.flags.append(f"no measured quantity determines {parameter} with this test")
+    _combine_overall(result)
     if result.overall is not None and confirm:
-        c = with_overrides(case, {parameter: result.overall})
-        directory = runs_dir / f"confirm_{_slug(parameter, result.overall)}"
-        reuse = reanalyse and (directory / "run.json").is_file()
-        if reanalyse and not reuse and profile is None:
-            raise OutputExistsError(f"--reanalyse: no confirming run at {parameter} = {result.overall:g} in {runs_dir}")
-        say(f"confirming run with {parameter} = {result.overall:g} in {directory}" + (" (reused)" if reuse else ""))
-        result.confirm = _run_and_measure(c, test, directory, profile, reuse=reuse)
-        for q in result.quantities:
-            sim = result.confirm.quantities.get(q.quantity)
-            if sim is not None and math.isfinite(sim):
-                result.confirm_errors_pct[q.quantity] = 100.0 * (sim - q.measured) / q.measured
-        if result.confirm_errors_pct:
-            result.average_error_pct = float(np.mean(np.abs(list(result.confirm_errors_pct.values()))))
-        result.flags.extend(f"confirming run: {f}" for f in result.confirm.flags)
+        _confirm(result, runs_dir, profile, reanalyse, say)
     result.wall_time_s = time.monotonic() - t0
     _write_outputs(result, out, plot_calibration)
     if result.overall is None:
         raise CalibrationError(f"no measured quantity determines {parameter} with the {test} test; "
                                f"results in {out / 'calibration.json'}, no calibrated case written")
     return result
+
+
+def _combine_overall(result: CalibrationResult) -> None:
+    """The overall value: the inverse-variance mean of the quantities that determine the
+    parameter, clipped to its range (flagged), or a flag that none does."""
+    used = [q for q in result.quantities if q.determinable and q.parameter is not None]
+    if not used:
+        result.flags.append(f"no measured quantity determines {result.parameter} with this test")
+        return
+    p, s = combine_estimates([q.parameter for q in used], [q.parameter_uncertainty for q in used])
+    lo, hi = check_parameter(result.case, result.parameter)
+    clipped = min(max(p, lo), hi)
+    result.clipped = clipped != p
+    result.overall = round(clipped, DECIMALS)
+    result.overall_uncertainty = s
+    result.unweighted_mean = float(np.mean([q.parameter for q in used]))
+    if result.clipped:
+        result.flags.append(f"the combined value {p:.3g} lies outside {lo:g}..{hi:g}: clipped")
+
+
+def _confirm(result: CalibrationResult, runs_dir: Path, profile: Optional[EngineProfile], reanalyse: bool,
+             say: Callable[[str], None]) -> None:
+    """One more run at the overall value (reused when reanalysing and present): each quantity's
+    error against its measurement and their average."""
+    parameter = result.parameter
+    c = with_overrides(result.case, {parameter: result.overall})
+    directory = runs_dir / f"confirm_{_slug(parameter, result.overall)}"
+    reuse = reanalyse and (directory / "run.json").is_file()
+    if reanalyse and not reuse and profile is None:
+        raise OutputExistsError(f"--reanalyse: no confirming run at {parameter} = {result.overall:g} in {runs_dir}")
+    say(f"confirming run with {parameter} = {result.overall:g} in {directory}" + (" (reused)" if reuse else ""))
+    result.confirm = _run_and_measure(c, result.test, directory, profile, reuse=reuse)
+    for q in result.quantities:
+        sim = result.confirm.quantities.get(q.quantity)
+        if sim is not None and math.isfinite(sim):
+            result.confirm_errors_pct[q.quantity] = 100.0 * (sim - q.measured) / q.measured
+    if result.confirm_errors_pct:
+        result.average_error_pct = float(np.mean(np.abs(list(result.confirm_errors_pct.values()))))
+    result.flags.extend(f"confirming run: {f}" for f in result.confirm.flags)
 
 
 def _write_outputs(result: CalibrationResult, out: Path, plot) -> None:
