@@ -94,14 +94,16 @@ def _resolve(argv: list[str]):
 
 @pytest.mark.parametrize("page", ["README.md", *sorted(p.name for p in (ROOT / "docs").glob("*.md"))])
 def test_documented_commands_use_real_commands_and_options(page):
-    """Every `chute` command in a copy-paste block names a real command and real options, and in the
-    README (whose commands run as written) every file it names exists."""
+    """Every `chute` command in a copy-paste block names a real command and current (not hidden,
+    deprecated) options, and in the README (whose commands run as written) every file it names exists."""
     import shlex
 
     path = ROOT / page if page == "README.md" else ROOT / "docs" / page
     for line in _chute_commands(path.read_text()):
         command, rest = _resolve(shlex.split(line)[1:])
-        names = {opt for p in command.params for opt in getattr(p, "opts", []) + getattr(p, "secondary_opts", [])}
+        # hidden options are deprecated spellings: the documentation must use the current ones
+        names = {opt for p in command.params if not getattr(p, "hidden", False)
+                 for opt in getattr(p, "opts", []) + getattr(p, "secondary_opts", [])}
         for word in rest:
             if word.startswith("-"):
                 assert word.split("=")[0] in names, f"{page}: {line!r}: {command.name} has no option {word}"
