@@ -53,6 +53,7 @@ import numpy as np
 import pandas as pd
 
 from chutecli.analysis.binning import BIN_WIDTH_DEG, bin_speeds
+from chutecli.io import write_text
 from chutecli.tables import Envelope, VelocityTable
 
 #: Table 2's counts run from 8 to 31 particles per bin; 14 is its 45 deg bin at 5 t/h.
@@ -282,12 +283,12 @@ def write_recordings(rec: SyntheticRecordings, folder: str | Path, header: list[
         env = rec.envelope
         rows = "".join(f"{x:.3f},{lo:.3f},{hi:.3f}\n" for x, lo, hi in zip(env.x_m, env.z_lower_m, env.z_upper_m))
         out["trajectory"] = folder / "trajectory.csv"
-        out["trajectory"].write_text(comments + ",".join(ENVELOPE_COLUMNS) + "\n" + rows)
+        write_text(out["trajectory"], comments + ",".join(ENVELOPE_COLUMNS) + "\n" + rows)
     for zone, t in rec.tables.items():
         rows = "".join(f"{th:g},{a:.3f},{lo:.3f},{hi:.3f},{int(n)}\n"
                        for th, a, lo, hi, n in zip(t.theta_deg, t.v_avg_mps, t.v_min_mps, t.v_max_mps, t.n))
         out[zone] = folder / f"{zone}.csv"
-        out[zone].write_text(comments + ",".join(BINNED_COLUMNS) + "\n" + rows)
+        write_text(out[zone], comments + ",".join(BINNED_COLUMNS) + "\n" + rows)
     return out
 
 

@@ -172,6 +172,6 @@ def write_measured_csv(result, path: str | Path, *, command: str = "") -> Path:
     for q, v in result.quantities.items():
         if v is not None and math.isfinite(v):
             lines.append(f"{q},{v:.6g},{DEFAULT_UNCERTAINTY[q]:g}")
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text("\n".join(lines) + "\n")
-    return path
+    from chutecli.io import write_text
+
+    return write_text(path, "\n".join(lines) + "\n")

@@ -40,7 +40,8 @@ import numpy as np
 import pandas as pd
 
 from chutecli import __version__
-from chutecli.errors import CaseError, ChuteError, OutputExistsError
+from chutecli.errors import CaseError, ChuteError
+from chutecli.io import folder_mode, write_json, write_text
 from chutecli.spec.loader import data_lines, read_text, read_yaml
 from chutecli.spec.model import Case
 from chutecli.spec.overrides import parse_value, with_overrides, write_case
@@ -225,9 +226,7 @@ def write_plan(plan: SweepPlan, out: Path) -> Path:
                         "command": shlex.join(_command(plan.engine, r.id, plan.n_procs))})
     data = {"chute_version": __version__, "engine": plan.engine, "base_case": plan.base.source,
             "base_name": plan.base.name, "keys": plan.keys, "n_procs": plan.n_procs, "runs": entries}
-    path = out / PLAN
-    path.write_text(json.dumps(data, indent=2, default=str) + "\n")
-    return path
+    return write_json(out / PLAN, data, stamp=False)
 
 
 def emit_jobs(plan: SweepPlan, out: Path, *, overwrite: bool = False) -> dict[str, Path]:
@@ -236,12 +235,10 @@ def emit_jobs(plan: SweepPlan, out: Path, *, overwrite: bool = False) -> dict[st
     _prepare(out, overwrite)
     write_plan(plan, out)
     lines = [shlex.join(_command(plan.engine, r.id, plan.n_procs)) for r in plan.runs]
-    jobs = out / JOBS
-    jobs.write_text("\n".join(lines) + "\n")
+    jobs = write_text(out / JOBS, "\n".join(lines) + "\n")
     venv = Path(sys.executable).parent.parent
     n = len(lines)
-    slurm = out / SLURM
-    slurm.write_text(f"""#!/bin/bash
+    slurm = write_text(out / SLURM, f"""#!/bin/bash
 # A SLURM array job of the chute sweep in this folder ({n} runs), written by chute sweep --emit-jobs.
 # Submit from this folder:   sbatch slurm_array.sh
 # then gather the results:   chute sweep --collect .
@@ -261,7 +258,7 @@ line=$(sed -n "${{SLURM_ARRAY_TASK_ID}}p" {JOBS})
 echo "task $SLURM_ARRAY_TASK_ID: $line"
 bash -c "$line"
 """)
-    slurm.chmod(0o755)
+    slurm.chmod(folder_mode())  # executable, as far as the umask lets a new program be
     return {"plan": out / PLAN, "commands": jobs, "slurm": slurm}
 
 

@@ -24,6 +24,8 @@ from typing import Callable, Mapping, Sequence
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from chutecli.io import write_text
+
 __all__ = [
     "TriMesh",
     "facets_for_arc",
@@ -283,8 +285,7 @@ def write_stl_ascii(mesh: TriMesh, path: str | Path, fmt: str = "%.9g") -> Path:
         lines.append("    endloop")
         lines.append("  endfacet")
     lines.append(f"endsolid {mesh.name}")
-    path.write_text("\n".join(lines) + "\n", encoding="ascii")
-    return path
+    return write_text(path, "\n".join(lines) + "\n")
 
 
 def read_stl_ascii(path: str | Path) -> TriMesh:
@@ -367,5 +368,4 @@ def write_vtk(meshes: Mapping[str, TriMesh], path: str | Path) -> Path:
         "LOOKUP_TABLE default",
         *(str(int(s)) for s in sids),
     ]
-    path.write_text("\n".join(out) + "\n", encoding="ascii")
-    return path
+    return write_text(path, "\n".join(out) + "\n")

@@ -16,6 +16,7 @@ from typing import Any, Mapping
 import yaml
 
 from chutecli.errors import CaseError
+from chutecli.io import write_text
 from chutecli.spec.model import Case
 
 
@@ -99,6 +100,4 @@ def write_case(case: Case, path: str | Path, *, header: str = "", recordings_fro
             rec["file"] = os.path.relpath(absolute, path.parent.resolve())
     text = yaml.safe_dump(data, sort_keys=False, allow_unicode=True)
     lines = "".join(f"# {line}\n" if line else "#\n" for line in header.splitlines())
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(lines + text)
-    return path
+    return write_text(path, lines + text)
