@@ -5,6 +5,10 @@
 2. A full diagnosis with its DEM confirmation on the smoke case: a baseline DEM run, a
    synthetic recording with air drag concealed (`chute synth`), then
    `chute diagnose --dem BASE --confirm-dem` (screening plus one more DEM run).
+3. ``--resolve`` on the two smoke operating points (5 and 10 t/h) diagnosed together: a
+   baseline and a drag recording per point, then `chute diagnose A B --dem BA --dem BB
+   --resolve --jobs 2` (default: the best three candidates at two DEM values each, for both
+   points: 12 DEM runs; issue 10's goal: <= 15 min on 2 cores).
 """
 
 from __future__ import annotations
@@ -65,11 +69,41 @@ def full_with_dem() -> dict:
     return times
 
 
+def resolve_two_points(jobs: int = 2) -> dict:
+    out = OUT / "resolve"
+    if out.exists():
+        shutil.rmtree(out)
+    out.mkdir(parents=True)
+    cases = ["cases/diagnose/smoke_transfer.yaml", "cases/diagnose/smoke_transfer_10tph.yaml"]
+    times = {}
+    t = time.perf_counter()
+    for i, case in enumerate(cases):
+        subprocess.run(CHUTE + ["dem", "run", case, "--out", str(out / f"base{i}")], cwd=ROOT, check=True,
+                       stdout=subprocess.DEVNULL)
+        subprocess.run(CHUTE + ["synth", case, "--out", str(out / f"synth{i}"), "--effect", "air_drag=1.0", "--seed", "3"],
+                       cwd=ROOT, check=True, stdout=subprocess.DEVNULL)
+    times["baselines and recordings (4 DEM runs)"] = time.perf_counter() - t
+    cmd = CHUTE + ["diagnose", *[str(out / f"synth{i}" / "case.yaml") for i in range(2)]]
+    for i in range(2):
+        cmd += ["--dem", str(out / f"base{i}")]
+    times["chute diagnose --resolve (screening + DEM stage)"] = _timed(
+        cmd + ["--out", str(out / "diagnosis"), "--resolve", "--jobs", str(jobs)])
+    import json
+
+    d = json.loads((out / "diagnosis" / "diagnosis.json").read_text())
+    times["verdict (resolve; screening)"] = f"{d['verdict']}; {(d.get('resolve') or {}).get('screening_verdict')}"
+    times["screening_s (inside diagnose)"] = d["screening_s"]
+    return times
+
+
 def main() -> None:
     t, verdict, _ = screening_time()
     print(f"  analytic screening, Table 2 (2 operating points, 18 bins, 6 effects): {t:.1f} s (verdict {verdict})")
     for k, v in full_with_dem().items():
         print(f"  {k}: {v:.1f} s" if isinstance(v, float) else f"  {k}: {v}")
+    print("  --resolve on the two smoke operating points:")
+    for k, v in resolve_two_points().items():
+        print(f"    {k}: {v:.1f} s" if isinstance(v, float) else f"    {k}: {v}")
 
 
 if __name__ == "__main__":

@@ -1,7 +1,21 @@
-"""The proof of ``chute diagnose`` on concealed effects (issue 5) - long, not part of ``make test``.
+"""The proof of ``chute diagnose`` on concealed effects (issues 5 and 10) - long, not part of ``make test``.
 
     python benchmarks/diagnose_proof.py [--cases CASE ...] [--effects NAME ...] [--seeds 3] [--nulls 5]
                                         [--null-dem-runs N] [--strength NAME=VALUE ...] [--jobs 1] [--fresh]
+                                        [--strength-scales 0.5 1.0] [--truth-decks mesh timestep insertion]
+                                        [--resolve [--resolve-top 3]]
+
+Issue 10's hard version: ``--truth-decks`` makes every synthetic recording with a *perturbed*
+deck (:data:`TRUTH_DECKS`: coarser mesh facets, half the time step, a longer feed belt after
+insertion - the ``dem.*`` keys the case already has), cycled over the seeds, while the baseline
+stays the case as written, so truth and baseline never share a deck (``own`` is the unperturbed
+deck).  ``--strength-scales`` runs every effect at several strengths (the value moved from the
+effect's null by that share of :data:`STRENGTHS`).  ``--resolve`` diagnoses with the DEM stage;
+the screening verdict of the same diagnosis is scored too.  proof.md then adds a **power curve**
+per effect (share named exactly, Wilson 95 %, against the strength and the DEM signal in error
+floors), the **80 % strength** (the lowest strength named in at least 80 % of its runs, or "not
+reached"), the confusion matrices of the resolve stage and of the screening, and the false-alarm
+rate of each with its Wilson interval.
 
 For each case of the proof (default: ``cases/diagnose/smoke_transfer*.yaml``):
 
@@ -55,6 +69,14 @@ CHUTE = [sys.executable, "-m", "chutecli", "-q"]
 DEFAULT_CASES = ("cases/diagnose/smoke_transfer.yaml", "cases/diagnose/smoke_transfer_10tph.yaml")
 NULL_SEED_BASE = 100  # nulls use seeds 101, 102, ...: never an effect run's insertion seed
 VERDICTS_EXTRA = ("none", "ambiguous", "ambiguous (truth in group)", "unexplained", "failed")
+#: Perturbed decks the truth can be made with (dem.* overrides of the case; "own": none).  The
+#: same factors as benchmarks/structural_uncertainty.py measures.
+TRUTH_DECKS: dict[str, Callable] = {
+    "own": lambda case: {},
+    "mesh": lambda case: {"dem.chord_tolerance": 0.25, "dem.max_facet_deg": 4.0},
+    "timestep": lambda case: {"dem.timestep_fraction": 0.5 * case.dem.timestep_fraction},
+    "insertion": lambda case: {"dem.feed_length_m": 2.0 * case.dem.feed_length_m},
+}
 
 
 def _cohesion(case) -> float:
@@ -97,6 +119,10 @@ class Job:
     seed: int
     out: Path
     dem_from: Optional[Path] = None
+    #: the case file synth runs (a perturbed deck of ``case``), None: ``case`` itself
+    truth_case: Optional[str] = None
+    deck: str = "own"
+    strength_scale: float = 1.0
     synth_wall_s: Optional[float] = None
     dem_wall_s: Optional[float] = None
     diagnose_wall_s: Optional[float] = None
@@ -124,6 +150,11 @@ class Record:
     #: how much the concealed effect changed the DEM's own tables against the baseline run,
     #: RMS over the bins in units of the diagnosis' error floor (what there was to find)
     signal_floors: Optional[float] = None
+    deck: str = "own"
+    strength_scale: float = 1.0
+    #: the screening's verdict and group when the verdict came from --resolve
+    screening_verdict: Optional[str] = None
+    screening_group: Optional[list[str]] = None
 
     @property
     def truth_in_group(self) -> bool:
@@ -177,14 +208,26 @@ def ambiguous_group(truth: str, indistinguishable: Sequence[Sequence[str]]) -> O
 def record_from_diagnosis(job: Job, diagnosis: Optional[dict], dem_reused: bool = False) -> Record:
     """Score one diagnosis.json against the job's truth (``diagnosis`` None: the run failed)."""
     base = dict(case=job.case, truth=job.truth, value=job.value, seed=job.seed, dem_reused=dem_reused,
-                synth_wall_s=job.synth_wall_s, dem_wall_s=job.dem_wall_s, diagnose_wall_s=job.diagnose_wall_s)
+                synth_wall_s=job.synth_wall_s, dem_wall_s=job.dem_wall_s, diagnose_wall_s=job.diagnose_wall_s,
+                deck=job.deck, strength_scale=job.strength_scale)
     if diagnosis is None:
         return Record(verdict="failed", error=job.error, **base)
     verdict = str(diagnosis.get("verdict"))
     group = ambiguous_group(job.truth, diagnosis.get("indistinguishable") or []) if verdict == "ambiguous" else None
-    found = next((c for c in diagnosis.get("candidates") or [] if c.get("effect") == job.truth), None)
+    resolve = diagnosis.get("resolve") or None
+    screening = {}
+    if resolve and resolve.get("candidates"):
+        sv = str(resolve.get("screening_verdict"))
+        screening = dict(screening_verdict=sv, screening_group=ambiguous_group(
+            job.truth, resolve.get("screening_indistinguishable") or []) if sv == "ambiguous" else None)
+        # the recovered value and interval are the DEM stage's where it fitted the truth
+        found = next((c for c in resolve["candidates"] if c.get("effect") == job.truth), None)
+    else:
+        found = None
+    if found is None:
+        found = next((c for c in diagnosis.get("candidates") or [] if c.get("effect") == job.truth), None)
     interval = found.get("interval") if found else None
-    return Record(verdict=verdict, group=group,
+    return Record(verdict=verdict, group=group, **screening,
                   recovered=None if found is None else found.get("value"),
                   interval=None if interval is None else list(interval),
                   delta_bic=None if found is None else found.get("delta_bic"), **base)
@@ -270,6 +313,41 @@ def scores(records: Iterable[Record]) -> dict[str, dict]:
     return out
 
 
+def screening_view(records: Iterable[Record]) -> list[Record]:
+    """The same runs scored on the screening's verdicts (runs without a DEM stage as they are)."""
+    from dataclasses import replace
+
+    return [replace(r, verdict=r.screening_verdict, group=r.screening_group) if r.screening_verdict else r
+            for r in records]
+
+
+def power_curve(records: Iterable[Record]) -> dict[str, list[dict]]:
+    """Per effect and strength scale: runs, named exactly (share, Wilson 95 %), median DEM signal."""
+    out: dict[str, list[dict]] = {}
+    groups: dict[tuple[str, float], list[Record]] = {}
+    for r in records:
+        if r.truth != "none" and r.verdict != "failed":
+            groups.setdefault((r.truth, r.strength_scale), []).append(r)
+    for (effect, scale), recs in sorted(groups.items()):
+        k = sum(r.verdict == r.truth for r in recs)
+        lo, hi = wilson_interval(k, len(recs))
+        sig = [r.signal_floors for r in recs if r.signal_floors is not None]
+        out.setdefault(effect, []).append({
+            "strength_scale": scale, "values": sorted({r.value for r in recs if r.value is not None}),
+            "runs": len(recs), "named": k, "share": k / len(recs), "wilson95": [lo, hi],
+            "named_or_truth_in_group": sum(r.verdict == r.truth or r.truth_in_group for r in recs),
+            "signal_floors_median": statistics.median(sig) if sig else None})
+    return out
+
+
+def strength_80(curve: list[dict]) -> Optional[dict]:
+    """The lowest strength named in at least 80 % of its runs (None: not reached)."""
+    for row in sorted(curve, key=lambda r: r["strength_scale"]):
+        if row["share"] >= 0.8:
+            return row
+    return None
+
+
 def _fmt(x, spec: str = ".3g") -> str:
     return "-" if x is None else format(x, spec)
 
@@ -298,6 +376,21 @@ def markdown(records: Sequence[Record], effects: Sequence[str], timing: dict) ->
         lines.append(f"| {name} | {', '.join(f'{v:g}' for v in conc) or '-'} | {sig} | {rec_text} | "
                      f"{s['covered']}/{s['with_interval']} | {s['named']}/{s['runs']} | {s['ambiguous_with_truth']} | "
                      f"{s['missed']} | {s['wrong']} | {s['failed']} |")
+    curve = power_curve(records)
+    if curve:
+        lines += ["", "Power curve (named exactly; Wilson 95 %) and the 80 % strength:", "",
+                  "| effect | strength scale | value(s) | DEM signal [floors] | named | share (95 %) | "
+                  "named or truth in group |", "|---|---|---|---|---|---|---|"]
+        for name, rows in curve.items():
+            for row in rows:
+                lo, hi = row["wilson95"]
+                lines.append(f"| {name} | {row['strength_scale']:g} | {', '.join(f'{v:.4g}' for v in row['values'])} | "
+                             f"{_fmt(row['signal_floors_median'], '.2g')} | {row['named']}/{row['runs']} | "
+                             f"{100 * row['share']:.0f} % ({100 * lo:.0f}-{100 * hi:.0f} %) | "
+                             f"{row['named_or_truth_in_group']}/{row['runs']} |")
+            s80 = strength_80(rows)
+            lines.append(f"| {name} | 80 % strength: {'not reached' if s80 is None else format(s80['strength_scale'], 'g')} "
+                         "| | | | | |")
     lines += ["", "Wall times: " + ", ".join(f"{k} {_fmt(v, '.0f')} s" for k, v in timing.items())]
     return "\n".join(lines) + "\n"
 
@@ -343,7 +436,7 @@ def synth(job: Job, fresh: bool) -> Job:
             job.dem_wall_s = truth["dem"].get("wall_time_s")
             job.synth_wall_s = truth["dem"].get("synth_time_s")
             return job
-    cmd = CHUTE + ["synth", job.case, "--out", str(job.out), "--seed", str(job.seed), "--overwrite"]
+    cmd = CHUTE + ["synth", job.truth_case or job.case, "--out", str(job.out), "--seed", str(job.seed), "--overwrite"]
     if job.truth != "none" and job.dem_from is None:
         cmd += ["--effect", f"{job.truth}={job.value!r}"]
     if job.dem_from is not None:
@@ -357,12 +450,16 @@ def synth(job: Job, fresh: bool) -> Job:
     return job
 
 
+#: Extra options of every ``chute diagnose`` of the proof (``--resolve ...`` from the command line).
+DIAGNOSE_OPTIONS: list[str] = []
+
+
 def diagnose(job: Job, base: Path, timeout_s: float) -> tuple[Job, Optional[dict]]:
     if job.error:
         return job, None
     out = job.out / "diagnosis"
     shutil.rmtree(out, ignore_errors=True)
-    cmd = CHUTE + ["diagnose", str(job.out / "case.yaml"), "--dem", str(base), "--out", str(out)]
+    cmd = CHUTE + ["diagnose", str(job.out / "case.yaml"), "--dem", str(base), "--out", str(out), *DIAGNOSE_OPTIONS]
     log = job.out.parent / f"{job.out.name}.diagnose.log"
     t0 = time.monotonic()
     try:
@@ -392,7 +489,7 @@ def diagnose_joint(jobs: Sequence[Job], bases: Sequence[Path], out: Path, timeou
     cmd = CHUTE + ["diagnose", *[str(j.out / "case.yaml") for j in jobs]]
     for b in bases:
         cmd += ["--dem", str(b)]
-    cmd += ["--out", str(out)]
+    cmd += ["--out", str(out), *DIAGNOSE_OPTIONS]
     log = out.parent / f"{out.name}.diagnose.log"
     t0 = time.monotonic()
     try:
@@ -409,18 +506,53 @@ def diagnose_joint(jobs: Sequence[Job], bases: Sequence[Path], out: Path, timeou
     return joint, json.loads((out / "diagnosis.json").read_text())
 
 
+def truth_cases(case_path: Path, case, out: Path, decks: Sequence[str]) -> dict[str, Optional[str]]:
+    """Write the perturbed decks' case files (the case's name kept: synth hands on this case)."""
+    from chutecli.spec.overrides import with_overrides, write_case
+
+    paths: dict[str, Optional[str]] = {}
+    for deck in decks:
+        over = TRUTH_DECKS[deck](case)
+        if not over:
+            paths[deck] = None
+            continue
+        path = out / f"truth_deck_{deck}.yaml"
+        perturbed = with_overrides(case, over)
+        if case.recordings:
+            raise SystemExit(f"{case_path}: a proof case has no recordings (synth writes them)")
+        write_case(perturbed, path, header=f"{case_path} with the truth deck '{deck}': {over} (benchmarks/diagnose_proof.py)")
+        paths[deck] = str(path)
+    return paths
+
+
+def scaled_value(effect, case, strength: float, scale: float) -> float:
+    """The effect's value moved from its null by ``scale`` of the way to ``strength``."""
+    x0 = float(effect.null(case))
+    return x0 + scale * (strength - x0)
+
+
 def plan(case_path: Path, case, out: Path, effects: Sequence[str], strengths: dict, seeds: int, nulls: int,
-         null_dem_runs: Optional[int]) -> list[Job]:
-    """The synthetic recordings of one case: effects x seeds, then the nulls."""
+         null_dem_runs: Optional[int], scales: Sequence[float] = (1.0,), decks: Sequence[str] = ("own",)) -> list[Job]:
+    """The synthetic recordings of one case: effects x strengths x seeds, then the nulls; the
+    truth decks cycle over the seeds (seed k uses deck (k - 1) mod len(decks))."""
+    from chutecli.analysis.effects import EFFECTS
+
+    cases = truth_cases(case_path, case, out, decks)
     jobs = []
     for name in effects:
-        value = float(strengths[name](case))
-        for k in range(1, seeds + 1):
-            jobs.append(Job(str(case_path), name, value, k, out / f"{name}_s{k}"))
+        for scale in scales:
+            value = scaled_value(EFFECTS[name], case, float(strengths[name](case)), scale)
+            tag = "" if tuple(scales) == (1.0,) else f"_x{scale:g}"
+            for k in range(1, seeds + 1):
+                deck = decks[(k - 1) % len(decks)]
+                jobs.append(Job(str(case_path), name, value, k, out / f"{name}{tag}_s{k}", truth_case=cases[deck],
+                                deck=deck, strength_scale=scale))
     m = nulls if null_dem_runs is None else max(1, min(null_dem_runs, nulls))
     for i in range(1, nulls + 1):
         dem_from = None if i <= m else out / f"null_s{NULL_SEED_BASE + (i - 1) % m + 1}" / "dem"
-        jobs.append(Job(str(case_path), "none", None, NULL_SEED_BASE + i, out / f"null_s{NULL_SEED_BASE + i}", dem_from))
+        deck = decks[(i - 1) % len(decks)] if dem_from is None else decks[((i - 1) % m) % len(decks)]
+        jobs.append(Job(str(case_path), "none", None, NULL_SEED_BASE + i, out / f"null_s{NULL_SEED_BASE + i}", dem_from,
+                        truth_case=cases[deck], deck=deck))
     return jobs
 
 
@@ -451,6 +583,12 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     ap.add_argument("--diagnose-timeout", type=float, default=3600.0, help="seconds per chute diagnose")
     ap.add_argument("--out", type=Path, default=OUT)
     ap.add_argument("--fresh", action="store_true", help="rerun DEM runs already complete in --out")
+    ap.add_argument("--strength-scales", nargs="+", type=float, default=[1.0],
+                    help="strengths as shares of the way from each effect's null to STRENGTHS (e.g. 0.5 1.0)")
+    ap.add_argument("--truth-decks", nargs="+", default=["own"], choices=list(TRUTH_DECKS),
+                    help="decks the truth is made with, cycled over the seeds (the baseline is always 'own')")
+    ap.add_argument("--resolve", action="store_true", help="diagnose with the DEM stage (chute diagnose --resolve)")
+    ap.add_argument("--resolve-top", type=int, default=3)
     ap.add_argument("--joint", action="store_true",
                     help="also diagnose every effect and seed over all --cases at once (their operating points "
                          "together, as a rig recorded at several feed rates); scored as case 'joint'")
@@ -460,6 +598,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     if unknown:
         raise SystemExit(f"--strength: unknown effect(s) {', '.join(sorted(unknown))}")
     strengths = {**STRENGTHS, **{k: (lambda case, v=v: v) for k, v in given.items()}}
+    if args.resolve:
+        DIAGNOSE_OPTIONS[:] = ["--resolve", "--resolve-top", str(args.resolve_top), "--overwrite"]
 
     t_start = time.monotonic()
     records: list[Record] = []
@@ -474,7 +614,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         bases[case_path.stem] = base = baseline(case_path, out, args.fresh)
         base["strengths"] = {name: float(strengths[name](case)) for name in args.effects}
         print(f"[{case_path.stem}] baseline: {base['wall_time_s']:.1f} s, zones {', '.join(base['zones'])}", flush=True)
-        jobs = plan(case_path, case, out, args.effects, strengths, args.seeds, args.nulls, args.null_dem_runs)
+        jobs = plan(case_path, case, out, args.effects, strengths, args.seeds, args.nulls, args.null_dem_runs,
+                    args.strength_scales, args.truth_decks)
         all_jobs[case_path.stem] = jobs
         running = [j for j in jobs if j.dem_from is None]
         resampled = [j for j in jobs if j.dem_from is not None]
@@ -518,8 +659,13 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         "chute diagnose (median)": statistics.median(diag_times) if diag_times else None,
         "whole proof": time.monotonic() - t_start,
     }
+    screened = screening_view(records)
     summary = {"cases": bases, "effects": args.effects, "seeds": args.seeds, "nulls": args.nulls, "null_dem_runs": args.null_dem_runs,
+               "strength_scales": args.strength_scales, "truth_decks": args.truth_decks, "resolve": args.resolve,
                "false_alarms": false_alarms(records), "scores": scores(records), "timing_s": timing,
+               "power_curve": power_curve(records),
+               "screening": {"false_alarms": false_alarms(screened), "confusion": confusion(screened, args.effects),
+                             "power_curve": power_curve(screened)} if args.resolve else None,
                "command": " ".join(["python", "benchmarks/diagnose_proof.py", *(argv if argv is not None else sys.argv[1:])])}
     (args.out / "summary.json").write_text(json.dumps(summary, indent=2, default=str) + "\n")
     groups: dict[str, list[Record]] = {}
@@ -531,6 +677,9 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         text = "\n".join(f"#### {name}\n\n" + markdown(recs, args.effects, timing) for name, recs in groups.items())
     summary["by_case"] = {name: {"false_alarms": false_alarms(recs), "scores": scores(recs)} for name, recs in groups.items()}
     (args.out / "summary.json").write_text(json.dumps(summary, indent=2, default=str) + "\n")
+    if args.resolve:
+        text += "\n#### Screening alone (the same diagnoses' screening verdicts)\n\n" + markdown(screened, args.effects, timing)
+        _write_csv(args.out / "confusion_screening.csv", confusion(screened, args.effects))
     (args.out / "proof.md").write_text(text)
     print(text)
     return 0

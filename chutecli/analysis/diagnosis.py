@@ -787,10 +787,10 @@ def summarise(d: Diagnosis) -> list[str]:
                          f"(95 % interval of the {chosen.shown_name}: {lo:.3g} to {hi:.3g}; "
                          f"delta BIC {chosen.delta_bic:+.1f}, held-out RMSE {chosen.heldout_rmse_before:.2f} -> "
                          f"{chosen.heldout_rmse_after:.2f} standard errors).")
-        if chosen is not None and not chosen.in_range:
-            lines.append(f"Flag: {chosen.effect.replace('_', ' ')} lies outside its plausible range "
-                         f"{chosen.physical_range[0]:.4g}-{chosen.physical_range[1]:.4g} (prior 95 %): the data demand it "
-                         "against the prior, and no rival fits as well.")
+            if not chosen.in_range:
+                lines.append(f"Flag: {chosen.effect.replace('_', ' ')} lies outside its plausible range "
+                             f"{chosen.physical_range[0]:.4g}-{chosen.physical_range[1]:.4g} (prior 95 %): the data "
+                             "demand it against the prior, and no rival fits as well.")
         elif d.indistinguishable:
             group = d.indistinguishable[0]
             lines.append("Ambiguous: " + " or ".join(g.replace("_", " ") for g in group)

@@ -301,21 +301,36 @@ def _run_and_reduce(case, directory: Path, shown: Path, profile):
               help="Only these candidate effects (repeatable). Default: the whole library.")
 @click.option("--confirm-dem", is_flag=True,
               help="Re-run DEM of every case with the chosen effect switched on and show before and after.")
+@click.option("--resolve", is_flag=True,
+              help="After screening, run the best candidates in DEM at two or more values each, for every case, "
+                   "and decide on the DEM responses (runs in OUT/resolve).")
+@click.option("--resolve-top", default=3, show_default=True, type=click.IntRange(1, 6),
+              help="Candidates resolved with DEM (accepted or within reach of the best fit).")
+@click.option("--resolve-points", default=2, show_default=True, type=click.IntRange(1, 4),
+              help="DEM values per candidate besides the baseline (2 or more: a quadratic emulator).")
+@click.option("--jobs", default=1, show_default=True, type=click.IntRange(1, 64), help="DEM runs at once for --resolve.")
+@click.option("--emit-jobs", is_flag=True, help="With --resolve: write the DEM runs as jobs (jobs.txt, slurm_array.sh "
+                                                  "per case in OUT/resolve) instead of running them.")
+@click.option("--collect", is_flag=True, help="With --resolve: read the finished runs of an earlier --emit-jobs in "
+                                                "OUT/resolve (OUT is then rewritten around them).")
 @np_option
 @liggghts_option
 @overwrite_option
 @deprecated_engine_path
 @domain_errors
 def diagnose(cases: tuple[Path, ...], out: Path, dem_dirs: tuple[str, ...], effects: tuple[str, ...],
-             confirm_dem: bool, n_procs: int, liggghts: str | None, overwrite: bool) -> None:
+             confirm_dem: bool, resolve: bool, resolve_top: int, resolve_points: int, jobs: int, emit_jobs: bool,
+             collect: bool, n_procs: int, liggghts: str | None, overwrite: bool) -> None:
     """Locate where simulation and recordings part, name the physics left out, fit it.
 
     Uses every zone and operating point the CASES' recordings cover, jointly: an error
     model per bin, a scan for the mismatch (family-wise p-value), the library of
     candidate effects (air_drag, wall_friction, rolling_resistance, belt_slip,
     cohesion, stream_depth) fitted on the analytic surrogates, and a verdict from
-    likelihood-ratio test, BIC, physical range and a held-out check. Reads only the
-    case files, their recordings and the given DEM results.
+    likelihood-ratio test, BIC, a held-out check and posterior probabilities from
+    bench-based priors. With --resolve the best candidates are run in DEM and the
+    verdict comes from their DEM responses. Reads only the case files, their
+    recordings and the given DEM results.
 
     Writes OUT/diagnosis.json, OUT/report.html (the comparison report with a diagnosis
     section), residual and profile plots, and prints a plain-language summary. OUT is
@@ -344,18 +359,36 @@ def diagnose(cases: tuple[Path, ...], out: Path, dem_dirs: tuple[str, ...], effe
         check_diagnosable(recs)
     dems = [read_dem_results(Path(d)) for d in dem_dirs] or [None] * len(loaded)
     ops = operating_points(loaded, recordings, dems)
+    if (emit_jobs or collect) and not resolve:
+        raise click.UsageError("--emit-jobs and --collect belong to --resolve")
+    if emit_jobs and collect:
+        raise click.UsageError("give --emit-jobs or --collect, not both")
     result = run_diagnosis(ops, list(effects) or None)
 
     profile = None
-    if confirm_dem and result.chosen() is not None:
+    if (confirm_dem or (resolve and not emit_jobs and not collect)):
         from chutecli.dem.engine import EngineProfile
 
         profile = EngineProfile.find(liggghts, n_procs=n_procs)
-    elif confirm_dem:
-        click.echo("no single effect chosen: nothing to confirm with DEM", err=True)
 
-    with output_folder(out, overwrite=overwrite) as folder:
-        confirmation = _confirm(result, folder, out, profile) if profile is not None else None
+    # --collect rewrites OUT around the runs an earlier --emit-jobs left in OUT/resolve
+    with output_folder(out, overwrite=overwrite or collect, seed_from_existing=("resolve",) if collect else ()) as folder:
+        if resolve:
+            from chutecli.analysis.resolve import apply_resolve, collect_resolve, run_resolve
+
+            if collect:
+                resolved = collect_resolve(result, folder / "resolve")
+            else:
+                resolved = run_resolve(result, folder / "resolve", profile=profile, jobs=jobs, n_procs=n_procs,
+                                       top=resolve_top, points=resolve_points, emit_only=emit_jobs,
+                                       overwrite=overwrite, say=lambda s: click.echo(s, err=True))
+            if resolved is not None:
+                apply_resolve(result, resolved)
+        confirmation = None
+        if confirm_dem and result.chosen() is not None:
+            confirmation = _confirm(result, folder, out, profile)
+        elif confirm_dem:
+            click.echo("no single effect chosen: nothing to confirm with DEM", err=True)
         plots = diagnosis_plots(result)
         section = diagnosis_section(result, plots, confirmation)
         files = write_diagnosis(result, folder, plots, confirmation)
@@ -383,6 +416,9 @@ def _confirm(result, folder: Path, out: Path, profile) -> dict:
         click.echo(f"running DEM for {case.name} in {out / Path(directory).relative_to(folder)} ...", err=True)
         run_dem(case, directory, profile)
 
+    from chutecli.analysis.resolve import resolved_value
+
     chosen = result.chosen()
-    return confirm_with_dem(result, chosen.effect, chosen.value, folder, run,
+    value = resolved_value(result)  # the DEM stage's value when --resolve ran
+    return confirm_with_dem(result, chosen.effect, chosen.value if value is None else value, folder, run,
                             lambda directory: write_dem_outputs(reduce_run(directory)))

@@ -15,8 +15,11 @@ from benchmarks.diagnose_proof import (
     false_alarms,
     markdown,
     plan,
+    power_curve,
     record_from_diagnosis,
     scores,
+    screening_view,
+    strength_80,
     wilson_interval,
 )
 from chutecli.spec.loader import load_case
@@ -110,3 +113,33 @@ def test_plan_seeds_and_cheap_nulls(tmp_path):
                                                  ("none", 103)]
     assert [j.dem_from for j in jobs[2:]] == [None, tmp_path / "null_s101" / "dem", tmp_path / "null_s101" / "dem"]
     assert all(j.dem_from is None for j in plan(Path("c.yaml"), case, tmp_path, [], {}, 1, 3, None))
+
+
+def test_power_curve_80_percent_strength_and_screening_view():
+    recs = [Record("c", "air_drag", "air_drag" if i < k else "none", value=v, strength_scale=sc, signal_floors=sig,
+                   screening_verdict="ambiguous", screening_group=["air_drag", "cohesion"])
+            for sc, v, k, sig in ((0.5, 0.5, 2, 1.0), (1.0, 1.0, 4, 3.0)) for i in range(5)]
+    curve = power_curve(recs)["air_drag"]
+    assert [(r["strength_scale"], r["named"], r["runs"]) for r in curve] == [(0.5, 2, 5), (1.0, 4, 5)]
+    lo, hi = curve[1]["wilson95"]
+    assert (lo, hi) == pytest.approx(wilson_interval(4, 5))
+    assert strength_80(curve)["strength_scale"] == 1.0
+    assert strength_80(curve[:1]) is None
+    screened = screening_view(recs)
+    assert {r.verdict for r in screened} == {"ambiguous"} and all(r.truth_in_group for r in screened)
+
+
+def test_plan_cycles_truth_decks_and_scales_strengths(tmp_path):
+    case_path = CASES / "diagnose" / "smoke_transfer.yaml"
+    case = load_case(case_path)
+    jobs = plan(case_path, case, tmp_path, ["air_drag", "wall_friction"], {"air_drag": lambda c: 1.0,
+                "wall_friction": lambda c: 1.3}, seeds=3, nulls=2, null_dem_runs=None, scales=(0.5, 1.0),
+                decks=("mesh", "timestep"))
+    wall = [j for j in jobs if j.truth == "wall_friction"]
+    # the value moves from the null (1.0) by the share: 1.15 and 1.3
+    assert sorted({round(j.value, 6) for j in wall}) == [1.15, 1.3]
+    assert [j.deck for j in wall[:3]] == ["mesh", "timestep", "mesh"]
+    perturbed = load_case(wall[0].truth_case)
+    assert perturbed.dem.chord_tolerance == 0.25 and perturbed.name == case.name
+    assert load_case(wall[1].truth_case).dem.timestep_fraction == pytest.approx(0.5 * case.dem.timestep_fraction)
+    assert all(j.deck in ("mesh", "timestep") for j in jobs)

@@ -41,10 +41,30 @@ def _diagnose(case_dir, base, out, *extra):
     return json.loads((out / "diagnosis.json").read_text())
 
 
+#: The resolve stage of the CI version: two candidates, one DEM value each besides the baseline
+#: (a linear emulator), both runs at once - two smoke runs of DEM.
+RESOLVE = ["--resolve", "--effect", "air_drag", "--effect", "wall_friction", "--resolve-top", "2",
+           "--resolve-points", "1", "--jobs", "2"]
+
+
 def test_concealed_drag_is_named_and_recovered(runs, tmp_path):
     base, drag, _ = runs
-    d = _diagnose(drag, base, tmp_path / "d", "--confirm-dem")
+    d = _diagnose(drag, base, tmp_path / "d", "--confirm-dem", *RESOLVE)
     assert d["verdict"] == "air_drag" or any("air_drag" in g for g in d["indistinguishable"])
+    assert not any(line.startswith("Unexplained") for line in d["summary"])
+    # the DEM stage: both candidates run in DEM, refitted on their emulated responses; the
+    # concealed drag (strength 2) lies in the DEM fit's 95 % interval, or within a factor
+    # 1.25 of it (the emulator is a line through the baseline and the screening's value)
+    r = d["resolve"]
+    assert r["screening_verdict"] in ("air_drag", "ambiguous")
+    dem = {c["effect"]: c for c in r["candidates"]}
+    assert set(dem) == {"air_drag", "wall_friction"}
+    assert all(len(c["values_run"]) == 2 and c["emulator"] == "linear" for c in dem.values())
+    lo, hi = dem["air_drag"]["interval"]
+    assert lo <= 2.0 <= hi or 2.0 / 1.25 <= dem["air_drag"]["value"] <= 2.0 * 1.25
+    assert dem["air_drag"]["chi2"] < dem["air_drag"]["chi2_baseline"]
+    assert sum(r["probabilities"].values()) == pytest.approx(1.0)
+    assert r["verdict"] == d["verdict"]
     fit = {c["effect"]: c for c in d["candidates"]}["air_drag"]
     # strength 2 (terminal velocity 4.7 m/s) concealed; the DEM's drag and the surrogate's
     # differ in detail, so the check is that the 95 % interval holds it or the estimate is
@@ -60,6 +80,17 @@ def test_concealed_drag_is_named_and_recovered(runs, tmp_path):
         assert "fix drag all addforce" in (tmp_path / "d" / "dem_air_drag_op0" / "in.transfer").read_text()
     else:
         assert c is None
+    # the same resolve as jobs for a cluster, then collected: the emitted commands name the
+    # same runs; with the finished runs put in place, --collect gives the local result
+    emitted = tmp_path / "e"
+    _diagnose(drag, base, emitted, *RESOLVE[:-2], "--emit-jobs")
+    jobs = (emitted / "resolve" / "op0" / "jobs.txt").read_text().splitlines()
+    assert sorted(j.split()[4] for j in jobs) == ["cases/air_drag_1.yaml", "cases/wall_friction_1.yaml"]
+    assert (emitted / "resolve" / "op0" / "slurm_array.sh").is_file()
+    shutil.copytree(tmp_path / "d" / "resolve" / "op0" / "runs", emitted / "resolve" / "op0" / "runs")
+    collected = _diagnose(drag, base, tmp_path / "e", *RESOLVE[:-2], "--collect")
+    assert collected["resolve"]["verdict"] == r["verdict"]
+    assert collected["resolve"]["candidates"] == r["candidates"]
 
 
 def test_null_recording_gives_none(runs, tmp_path):

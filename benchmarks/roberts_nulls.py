@@ -1,0 +1,94 @@
+"""Nulls diagnosed against the analytic (Roberts) baseline: does chute name an effect where
+there is none?  (issue 10: "with a Roberts baseline nulls give none or unexplained".)
+
+    python benchmarks/roberts_nulls.py [--runs DIR ...] [--seeds 3] [--out out/roberts_nulls]
+                                       [--chute-root PATH] [--record DIR]
+
+Each null is ``chute synth CASE --dem-from RUN --seed K``: a DEM run *without* any effect,
+sampled the way the rig records, then ``chute diagnose <null>/case.yaml`` with no ``--dem`` (the
+baseline is Roberts and the discharge trajectory).  The DEM runs default to the structural
+study's (``out/structural/<case>/runs/{base,seed_1,seed_2}``, benchmarks/structural_uncertainty.py).
+``--chute-root`` diagnoses with another checkout of chute (e.g. the code before the model-form
+term) for comparison; the synth step always uses this one.  Writes ``nulls.csv`` and
+``summary.json`` (false-alarm count with a Wilson 95 % interval) to ``--record``.
+
+Caveat: the model-form share of the spoon (the only DEM with a spoon) was measured on the
+smoke base runs themselves, so for the spoon these nulls are in-sample.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import os
+import shlex
+import subprocess
+import sys
+from pathlib import Path
+from typing import Optional, Sequence
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from benchmarks.diagnose_proof import wilson_interval  # noqa: E402
+
+CASES = {"smoke_transfer": "cases/diagnose/smoke_transfer.yaml", "smoke_transfer_10tph": "cases/diagnose/smoke_transfer_10tph.yaml"}
+
+
+def main(argv: Optional[Sequence[str]] = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--structural", type=Path, default=ROOT / "out" / "structural")
+    ap.add_argument("--seeds", type=int, default=2, help="synth seeds per DEM run")
+    ap.add_argument("--out", type=Path, default=ROOT / "out" / "roberts_nulls")
+    ap.add_argument("--chute-root", type=Path, default=ROOT)
+    ap.add_argument("--record", type=Path, default=ROOT / "cases" / "diagnose" / "results" / "structural" / "roberts_nulls")
+    args = ap.parse_args(argv)
+    rows = []
+    env = {**os.environ, "PYTHONPATH": str(args.chute_root)}
+    for stem, case in CASES.items():
+        for run in ("base", "seed_1", "seed_2"):
+            dem = args.structural / stem / "runs" / run
+            if not (dem / "dem_velocity.csv").is_file():
+                continue
+            for k in range(1, args.seeds + 1):
+                seed = 500 + k
+                null = args.out / f"{stem}_{run}_s{seed}"
+                if not (null / "case.yaml").is_file():
+                    # the sweep's own case file of that run (synth checks the run was made from it)
+                    run_case = args.structural / stem / "cases" / f"{run}.yaml"
+                    subprocess.run([sys.executable, "-m", "chutecli", "-q", "synth", str(run_case), "--out", str(null),
+                                    "--dem-from", str(dem), "--seed", str(seed), "--overwrite"], check=True, cwd=ROOT)
+                diag = null / f"diagnosis_{args.chute_root.name}"
+                res = subprocess.run([sys.executable, "-m", "chutecli", "-q", "diagnose", str(null / "case.yaml"),
+                                      "--out", str(diag)], cwd=args.chute_root, env=env, capture_output=True, text=True)
+                if res.returncode != 0:
+                    rows.append({"case": stem, "dem_run": run, "seed": seed, "verdict": "failed", "note": res.stderr[-200:]})
+                    continue
+                d = json.loads((diag / "diagnosis.json").read_text())
+                group = ";".join("+".join(g) for g in d.get("indistinguishable") or [])
+                rows.append({"case": stem, "dem_run": run, "seed": seed, "verdict": d["verdict"],
+                             "explained": d.get("explained", ""), "group": group,
+                             "chi2_baseline": round(d["tests"]["chi2_baseline"], 2), "bins": d["tests"]["bins"],
+                             "scan_p": d["tests"]["scan_p_value"], "global_p": d["tests"]["global_p_value"]})
+                print(rows[-1], flush=True)
+    ok = [r for r in rows if r["verdict"] != "failed"]
+    named = [r for r in ok if r["verdict"] not in ("none", "unexplained") and not (r["verdict"] == "ambiguous" and r.get("explained") is False)]
+    lo, hi = wilson_interval(len(named), len(ok))
+    summary = {"command": "python benchmarks/roberts_nulls.py " + shlex.join(argv if argv is not None else sys.argv[1:]),
+               "chute_root": str(args.chute_root), "nulls": len(ok), "named_an_effect": len(named),
+               "rate": len(named) / len(ok) if ok else None, "wilson95": [lo, hi],
+               "verdicts": {v: sum(r["verdict"] == v for r in ok) for v in sorted({r["verdict"] for r in ok})}}
+    args.record.mkdir(parents=True, exist_ok=True)
+    tag = "" if args.chute_root == ROOT else f"_{args.chute_root.name}"
+    with open(args.record / f"nulls{tag}.csv", "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=sorted({k for r in rows for k in r}))
+        w.writeheader()
+        w.writerows(rows)
+    (args.record / f"summary{tag}.json").write_text(json.dumps(summary, indent=2) + "\n")
+    print(json.dumps(summary, indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
