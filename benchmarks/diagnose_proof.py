@@ -3,7 +3,7 @@
     python benchmarks/diagnose_proof.py [--cases CASE ...] [--effects NAME ...] [--seeds 3] [--nulls 5]
                                         [--null-dem-runs N] [--strength NAME=VALUE ...] [--jobs 1] [--fresh]
                                         [--strength-scales 0.5 1.0] [--truth-decks mesh timestep insertion]
-                                        [--resolve [--resolve-top 3]]
+                                        [--resolve [--resolve-top 3] [--resolve-points 2]]
 
 Issue 10's hard version: ``--truth-decks`` makes every synthetic recording with a *perturbed*
 deck (:data:`TRUTH_DECKS`: coarser mesh facets, half the time step, a longer feed belt after
@@ -589,6 +589,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
                     help="decks the truth is made with, cycled over the seeds (the baseline is always 'own')")
     ap.add_argument("--resolve", action="store_true", help="diagnose with the DEM stage (chute diagnose --resolve)")
     ap.add_argument("--resolve-top", type=int, default=3)
+    ap.add_argument("--resolve-points", type=int, default=2, help="DEM values per candidate besides the baseline")
     ap.add_argument("--joint", action="store_true",
                     help="also diagnose every effect and seed over all --cases at once (their operating points "
                          "together, as a rig recorded at several feed rates); scored as case 'joint'")
@@ -599,7 +600,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         raise SystemExit(f"--strength: unknown effect(s) {', '.join(sorted(unknown))}")
     strengths = {**STRENGTHS, **{k: (lambda case, v=v: v) for k, v in given.items()}}
     if args.resolve:
-        DIAGNOSE_OPTIONS[:] = ["--resolve", "--resolve-top", str(args.resolve_top), "--overwrite"]
+        DIAGNOSE_OPTIONS[:] = ["--resolve", "--resolve-top", str(args.resolve_top),
+                               "--resolve-points", str(args.resolve_points), "--overwrite"]
 
     t_start = time.monotonic()
     records: list[Record] = []

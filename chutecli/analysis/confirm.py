@@ -22,7 +22,8 @@ from chutecli.spec.overrides import with_overrides
 log = logging.getLogger("chutecli")
 
 
-def _dem_prediction(d: Diagnosis, op: int, dem) -> np.ndarray:
+def dem_prediction(d: Diagnosis, op: int, dem) -> np.ndarray:
+    """A DEM result's values at operating point ``op``'s bins (NaN elsewhere and where it does not reach)."""
     pred = np.full(len(d.obs), np.nan)
     sel = d.obs.op == op
     for (zone, quantity), g in d.obs[sel].groupby(["zone", "quantity"], sort=False):
@@ -63,8 +64,8 @@ def confirm_with_dem(d: Diagnosis, effect: str, value: float, out: Path,
         run(case, directory)
         reduce(directory)
         after_dem = read_dem_results(directory)
-        before = _dem_prediction(d, op.index, before_dem)
-        after = _dem_prediction(d, op.index, after_dem)
+        before = dem_prediction(d, op.index, before_dem)
+        after = dem_prediction(d, op.index, after_dem)
         observed = d.obs.observed.to_numpy()
         sigma = d.obs.sigma.to_numpy()
         for zone, g in d.obs[d.obs.op == op.index].groupby("zone", sort=False):

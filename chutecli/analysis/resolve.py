@@ -8,7 +8,7 @@ stage runs LIGGGHTS itself:
    or whose fit is within reach of the best (:data:`REACH_DCHI2`), in or out of its plausible
    range, the best ``top`` by chi-square (default 3).
 2. **Runs** (:func:`plan_runs`): each candidate in DEM at ``points`` values of its parameter
-   (default 2: the screening's fitted value and one as far again beyond it) for every
+   (default 2: the screening's fitted value and one half as far again beyond it) for every
    operating point, through the sweep machinery (:mod:`chutecli.calibrate.sweep`: local runs
    in parallel with ``--jobs``, or ``--emit-jobs`` for a cluster and ``--collect`` after).  The
    baseline DEM run (``--dem``) is the parameter's null point; without ``--dem`` a baseline run
@@ -39,6 +39,7 @@ import numpy as np
 from scipy import stats
 
 from chutecli.analysis import uncertainty as unc
+from chutecli.analysis.confirm import dem_prediction
 from chutecli.analysis.dem_tables import DemTables, read_dem_results
 from chutecli.analysis.diagnosis import (ALPHA, EVIDENCE_DBIC, INTERVAL_DCHI2, Diagnosis, EffectFit,
                                          _heldout_groups, _rmse, dem_values)
@@ -75,8 +76,9 @@ def choose_candidates(d: Diagnosis, top: int = DEFAULT_TOP) -> list[EffectFit]:
 
 
 def resolve_values(fit: EffectFit, points: int = DEFAULT_POINTS) -> list[float]:
-    """DEM values of a candidate besides its null: the fitted value, then steps as far again
-    beyond it (clipped to the search range), so the emulator brackets the fit from the null."""
+    """DEM values of a candidate besides its null: the fitted value, then steps of half its
+    distance from the null beyond it (clipped to the search range), so the emulator spans the
+    fit from the null and past it."""
     lo, hi = fit.search_range
     step = fit.value - fit.null_value
     out = []
@@ -139,6 +141,9 @@ def run_resolve(d: Diagnosis, out: Path, *, profile, jobs: int = 1, n_procs: int
     from chutecli.calibrate.parallel import Cancel, run_parallel
     from chutecli.calibrate.sweep import _run_dem, emit_jobs, write_plan
 
+    if not d.significant:
+        return {"verdict": d.verdict, "screening_verdict": d.verdict, "candidates": [],
+                "note": "no significant mismatch, so no DEM run is needed"}
     candidates = choose_candidates(d, top)
     if not candidates:
         return {"verdict": d.verdict, "screening_verdict": d.verdict, "candidates": [],
@@ -215,15 +220,6 @@ class Emulator:
         return "quadratic" if np.unique(self.x).size >= 3 else "linear"
 
 
-def _prediction(d: Diagnosis, op: int, dem: DemTables) -> np.ndarray:
-    pred = np.full(len(d.obs), np.nan)
-    sel = d.obs.op == op
-    for (zone, quantity), g in d.obs[sel].groupby(["zone", "quantity"], sort=False):
-        values, _ = dem_values(dem, zone, quantity, g.position.to_numpy(float))
-        pred[g.index.to_numpy()] = values
-    return pred
-
-
 def _read_plan(out: Path) -> dict:
     path = out / PLAN
     if not path.is_file():
@@ -253,7 +249,7 @@ def _responses(d: Diagnosis, out: Path, plan: dict) -> tuple[dict, dict, list[st
             continue
         tables[(r["effect"], r["op"], float(r["value"]) if r["effect"] != "baseline" else None)] = t
         if r["effect"] == "baseline":
-            base_pred[r["op"]] = _prediction(d, r["op"], t)
+            base_pred[r["op"]] = dem_prediction(d, r["op"], t)
     if len(base_pred) < len(d.ops):
         missing = [d.ops[i].label for i in range(len(d.ops)) if i not in base_pred]
         raise CaseError(str(out), "runs", f"no baseline DEM result for {', '.join(missing)}")
@@ -275,7 +271,7 @@ def _responses(d: Diagnosis, out: Path, plan: dict) -> tuple[dict, dict, list[st
                     complete = False
                     break
                 sel = (d.obs.op == op.index).to_numpy()
-                pred[sel] = _prediction(d, op.index, t)[sel]
+                pred[sel] = dem_prediction(d, op.index, t)[sel]
             if complete:
                 xs.append(x)
                 ys.append(pred)
@@ -481,6 +477,9 @@ def apply_resolve(d: Diagnosis, r: dict) -> None:
     r["screening_indistinguishable"] = d.indistinguishable
     r["screening_separating_measurement"] = d.separating
     d.resolve = r
+    if not r.get("candidates"):  # nothing was run: the screening's verdict stands as it is
+        d.summary_lines = d.summary_lines + summary_lines(r)
+        return
     d.verdict = r["verdict"]
     d.verdict_reason = r.get("verdict_reason", d.verdict_reason)
     d.indistinguishable = r.get("indistinguishable", [])
