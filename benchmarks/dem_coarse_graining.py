@@ -66,24 +66,26 @@ def compare(run_dir: Path, ref_dir: Path) -> dict:
     exit_dev = max((abs(e["dev_pct"]) for e in out["exit"].values()), default=np.nan)
     env, env_ref = pd.read_csv(run_dir / "dem_trajectory.csv"), pd.read_csv(ref_dir / "dem_trajectory.csv")
     lo_x, hi_x = max(env.x_m.min(), env_ref.x_m.min()), min(env.x_m.max(), env_ref.x_m.max())
-    ref = env_ref[(env_ref.x_m >= lo_x) & (env_ref.x_m <= hi_x)]
-    xs = ref.x_m.to_numpy()
+    eref = env_ref[(env_ref.x_m >= lo_x) & (env_ref.x_m <= hi_x)]
+    xs = eref.x_m.to_numpy()
     out["envelope_x_range_m"], out["envelope_dev_mm"], out["envelope_lower_bins_excluded"] = None, None, 0
     if xs.size:
-        d_lo = np.interp(xs, env.x_m, env.z_lower_m) - ref.z_lower_m.to_numpy()
-        d_hi = np.interp(xs, env.x_m, env.z_upper_m) - ref.z_upper_m.to_numpy()
+        d_lo = np.interp(xs, env.x_m, env.z_lower_m) - eref.z_lower_m.to_numpy()
+        d_hi = np.interp(xs, env.x_m, env.z_upper_m) - eref.z_upper_m.to_numpy()
         # The recorded full-size runs were reduced before the envelope excluded particles that
         # had landed on the receiving belt: where a reference's lower edge lies on that belt
         # it is not the stream's, and only the upper edge is judged there.
         surface = json.loads((ref_dir / "run.json").read_text()).get("receiving_surface_z_m")
-        on_belt = (ref.z_lower_m.to_numpy() < surface + LANDED_MARGIN_M) if surface is not None else np.zeros(xs.size, bool)
+        on_belt = (eref.z_lower_m.to_numpy() < surface + LANDED_MARGIN_M) if surface is not None else np.zeros(xs.size, bool)
         out["envelope_lower_bins_excluded"] = int(on_belt.sum())
         out["envelope_x_range_m"] = [float(xs.min()), float(xs.max())]
         out["envelope_dev_mm"] = 1000 * float(max(np.abs(d_lo[~on_belt]).max(initial=0.0), np.abs(d_hi).max()))
+    has_bins = len(ref) > 0
     out["holds"] = bool(
-        out["bins_judged"] > 0 and out["bins_missing"] == 0
-        and abs(out["worst_bin_dev_pct"]) <= 100 * BIN_TOLERANCE
-        and exit_dev <= 100 * EXIT_TOLERANCE
+        (not has_bins or (out["bins_judged"] > 0 and out["bins_missing"] == 0
+                          and abs(out["worst_bin_dev_pct"]) <= 100 * BIN_TOLERANCE
+                          and exit_dev <= 100 * EXIT_TOLERANCE))
+        and (has_bins or out["envelope_dev_mm"] is not None)
         and (out["envelope_dev_mm"] is None or out["envelope_dev_mm"] <= 1000 * ENVELOPE_TOLERANCE_M))
     return out
 
@@ -132,6 +134,8 @@ def main(argv=None) -> None:
         run(Path(c).resolve(), args.np)
     rows = []
     for run_dir in sorted(p for p in RUNS.glob("*_cg*") if (p / "run.json").is_file()):
+        if not (RESULTS / base_and_k(run_dir.name)[0] / "run.json").is_file():
+            continue  # no full-size run to compare with (e.g. a changed case at its largest valid k)
         m = json.loads((run_dir / "run.json").read_text())
         if m.get("exit_code", 0) != 0 or m.get("final_atoms") is None:
             continue

@@ -4,9 +4,10 @@
 
 The case's deck is rendered once; each variant edits one thing in it (the registry
 ``VARIANTS`` below says what) and is run by hand with ``liggghts -in in.transfer`` on
-``--np`` processes.  The figure is the engine's own: atoms x steps between thermo lines
-over the CPU seconds of rank 0 (``thermo ... cpu``), from the first line with 100 atoms
-on (the empty start would flatter it).  The tables of a variant that changes the
+``--np`` processes.  The figure: atoms x steps between the engine's thermo lines (the
+work), over the CPU time (user + system) the engine's processes used, per process.
+The thermo ``cpu`` column is wall-clock time, which on a shared, loaded machine
+measures the neighbours' load as much as the engine, so it is reported alongside only.  The tables of a variant that changes the
 physics are compared with the baseline's by re-running it through chute (not here:
 docs/benchmarks-dem.md says which).  Results go to stdout and
 out/engine_floor/results.csv.
@@ -17,6 +18,7 @@ from __future__ import annotations
 import argparse
 import csv
 import re
+import resource
 import shutil
 import subprocess
 import sys
@@ -87,16 +89,13 @@ VARIANTS: dict[str, Callable[[str], str]] = {
 }
 
 
-def particle_steps_per_s(screen: Path, min_atoms: int = 100) -> tuple[float, float, float]:
-    """(particle-timesteps/s, particle-timesteps, cpu s) of a screen log's thermo lines."""
+def particle_steps(screen: Path) -> tuple[float, float]:
+    """(particle-timesteps, wall-clock seconds the engine's thermo reports) of a screen log."""
     rows = np.array([tuple(float(g) for g in m.groups())
                      for m in map(_THERMO.match, screen.read_text().splitlines()) if m])
-    rows = rows[rows[:, 2] >= min_atoms]
     steps = np.diff(rows[:, 0])
     atoms = 0.5 * (rows[1:, 2] + rows[:-1, 2])
-    cpu = rows[-1, 3] - rows[0, 3]
-    work = float(np.sum(steps * atoms))
-    return work / cpu, work, float(cpu)
+    return float(np.sum(steps * atoms)), float(rows[-1, 3] - rows[0, 3])
 
 
 def run_variant(base: Path, name: str, edit: Callable[[str], str], n_procs: int) -> dict:
@@ -114,15 +113,19 @@ def run_variant(base: Path, name: str, edit: Callable[[str], str], n_procs: int)
     engine = [shutil.which("liggghts"), "-in", "in.transfer", "-log", "log.liggghts"]
     cmd = (["mpirun", "--allow-run-as-root", "-np", str(n_procs)] + engine) if n_procs > 1 else engine
     t0 = time.perf_counter()
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     with open(work / "screen.log", "w") as fh:
         code = subprocess.call(cmd, cwd=work, stdout=fh, stderr=subprocess.STDOUT)
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
     wall = time.perf_counter() - t0
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
     if code != 0:
         return {"variant": name, "exit_code": code, "error": (work / "screen.log").read_text().splitlines()[-1:]}
-    rate, steps, cpu = particle_steps_per_s(work / "screen.log")
+    steps, thermo_wall = particle_steps(work / "screen.log")
     dumps = sorted((work / "dumps").glob("particles_*"))
-    return {"variant": name, "n_procs": n_procs, "particle_steps_per_s": rate, "particle_steps": steps,
-            "cpu_s": cpu, "wall_s": wall, "dump_mb": sum(p.stat().st_size for p in dumps) / 1e6, "exit_code": 0}
+    return {"variant": name, "n_procs": n_procs, "particle_steps_per_cpu_s": steps / (cpu / n_procs) / n_procs,
+            "particle_steps": steps, "cpu_s": cpu, "wall_s": wall, "thermo_wall_s": thermo_wall,
+            "dump_mb": sum(p.stat().st_size for p in dumps) / 1e6, "exit_code": 0}
 
 
 def main(argv=None) -> None:
@@ -152,9 +155,10 @@ def main(argv=None) -> None:
         rows.append(row)
         print({k: (round(v, 3) if isinstance(v, float) else v) for k, v in row.items()}, flush=True)
     path = OUT / "results.csv"
-    old = list(csv.DictReader(open(path))) if path.exists() else []
-    fields = ["case", "duration_s", "variant", "n_procs", "particle_steps_per_s", "particle_steps", "cpu_s", "wall_s",
-              "dump_mb", "exit_code", "error"]
+    old = [r for r in csv.DictReader(open(path))] if path.exists() else []
+    old = [r for r in old if "particle_steps_per_cpu_s" in r]
+    fields = ["case", "duration_s", "variant", "n_procs", "particle_steps_per_cpu_s", "particle_steps", "cpu_s", "wall_s",
+              "thermo_wall_s", "dump_mb", "exit_code", "error"]
     with open(path, "w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=fields, extrasaction="ignore")
         w.writeheader()

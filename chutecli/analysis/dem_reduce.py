@@ -37,6 +37,7 @@ import numpy as np
 import pandas as pd
 
 from chutecli.analysis.binning import bin_speeds
+from chutecli.constants import G
 from chutecli.dem.coarse_graining import analysis_lengths
 from chutecli.dem.dumps import DumpError, DumpFrame, read_series
 from chutecli.dem.manifest import RunManifest, read_manifest
@@ -50,6 +51,8 @@ STEADY_TOLERANCE = 0.15
 SMOOTHING_S = 0.1
 #: Percentiles of z taken as the stream's lower and upper limit (robust to strays).
 ENVELOPE_PERCENTILES = (1.0, 99.0)
+#: The launch direction is measured over the free stream this far past the tangent point [m].
+LAUNCH_WINDOW_M = 0.05
 #: A run whose lost mass exceeds this share of the inserted mass is flagged.
 LOST_TOLERANCE = 0.01
 #: Dump columns the reduction reads.
@@ -75,6 +78,11 @@ class DemResult:
     #: The free-stream points the envelope is taken from (after the first-contact cut):
     #: ``id``, ``t_s`` [s], ``x_m`` [m], ``z_m`` [m]; None for a result built without them.
     free_points: Optional[pd.DataFrame] = None
+    #: How the stream leaves the feed belt: the mean velocity of the free stream over the
+    #: first LAUNCH_WINDOW_M past the tangent point, each sample's v_z carried back to the
+    #: tangent point along its free flight (+ g Δx / v_x), as ``angle_deg`` above horizontal
+    #: (the belt's own is ``belt_inclination_deg``), ``speed_mps`` and ``samples``.
+    launch: Optional[dict] = None
 
     def velocity_frame(self) -> pd.DataFrame:
         frames = [t.to_frame() for t in self.tables.values()]
@@ -93,6 +101,7 @@ class DemResult:
             "wall_time_s": self.manifest.wall_time_s,
             "timestep_s": self.manifest.timestep_s,
             "zones": {},
+            "launch": self.launch,
             "warnings": self.warnings,
         }
         for zone, t in self.tables.items():
@@ -266,6 +275,7 @@ def reduce_run(directory: str | Path, *, steady_from_s: Optional[float] = None,
     x_tangent = -manifest.belt_radius_m * math.sin(beta)
     used = 0
     receiving_z = manifest.receiving_surface_z_m
+    launch_sum = np.zeros(3)  # sum of vx, sum of vz, count
     # --- pass 2: liner layers and the free stream, one frame at a time
     for f in read_series(directory / "dumps"):
         t = f.timestep * dt
@@ -300,6 +310,11 @@ def reduce_run(directory: str | Path, *, steady_from_s: Optional[float] = None,
             env_z.append(f["z"][free])
             env_id.append(ids[free])
             env_t.append(np.full(env_x[-1].size, t))
+            launching = free & (f["x"] <= x_tangent + d + LAUNCH_WINDOW_M) & (f["vx"] > 0)
+            vx_l = f["vx"][launching]
+            # back to the tangent point along the free flight: gravity has taken g (x - x_t) / v_x off v_z
+            vz_l = f["vz"][launching] + G * (f["x"][launching] - x_tangent) / vx_l
+            launch_sum += np.array([vx_l.sum(), vz_l.sum(), launching.sum()])
 
     tables, layer_samples = {}, {}
     for kind, arc in arcs.items():
@@ -332,7 +347,12 @@ def reduce_run(directory: str | Path, *, steady_from_s: Optional[float] = None,
     if inserted > 0 and lost > LOST_TOLERANCE * inserted:
         warnings.append(f"{lost:.3f} kg ({100 * lost / inserted:.1f} %) of the inserted mass left the domain "
                         "outside the sink: particles lost")
-    return DemResult(directory, manifest, times, flow, t0, t1, tables, envelope, balance, used, warnings,
+    launch = None
+    if launch_sum[2] > 0:
+        vx, vz = launch_sum[:2] / launch_sum[2]
+        launch = {"angle_deg": math.degrees(math.atan2(vz, vx)), "speed_mps": math.hypot(vx, vz),
+                  "samples": int(launch_sum[2]), "belt_inclination_deg": float(manifest.inclination_deg)}
+    return DemResult(directory, manifest, times, flow, t0, t1, tables, envelope, balance, used, warnings, launch=launch,
                      layer_samples=layer_samples, free_points=free_points)
 
 
