@@ -273,7 +273,7 @@ def deck_context(case: Case, meshes: dict[str, TriMesh], *, n_procs: int = 1) ->
         "processors": _processors(n_procs, lo, hi, 2 * r_max),
         "box_lo": lo,
         "box_hi": hi,
-        **{k: mat[k] for k in ("n_types", "types", "friction", "restitution", "rolling_model", "rolling_friction",
+        **{k: mat[k] for k in ("n_types", "types", "contact_model", "friction", "restitution", "rolling_model", "rolling_friction",
                                "restraint", "free_type", "restrained_type", "cohesion", "cohesion_matrix",
                                "templates", "distribution_seed", "coarse_graining", "physical_diameters_m")},
         "skin_m": skin,
@@ -322,6 +322,25 @@ def render_deck(case: Case, *, n_procs: int = 1) -> tuple[str, dict[str, TriMesh
     ctx = deck_context(case, meshes, n_procs=n_procs)
     text = environment().get_template("transfer.lmp.j2").render(**{k: v for k, v in ctx.items() if not k.startswith("_")})
     return text, {**meshes, **ctx["_aux_meshes"]}, ctx
+
+
+def contact_model(rolling_model: str, cohesion: bool) -> str:
+    """The granular model of LIGGGHTS' ``pair_style gran`` and ``fix wall/gran``, one setting for both.
+
+    Hertz normal force with tangential history (Mindlin's spring, Coulomb-limited), SJKR
+    cohesion when there is any, and the rolling-friction model of ``dem.rolling_model``.
+
+    >>> contact_model("epsd2", False)
+    'hertz tangential history rolling_friction epsd2'
+    >>> contact_model("none", True)
+    'hertz tangential history cohesion sjkr'
+    """
+    model = "hertz tangential history"
+    if cohesion:
+        model += " cohesion sjkr"
+    if rolling_model != "none":
+        model += f" rolling_friction {rolling_model}"
+    return model
 
 
 def material_context(case: Case, liners: list[str]) -> dict[str, Any]:
@@ -397,6 +416,7 @@ def material_context(case: Case, liners: list[str]) -> dict[str, Any]:
     return {
         "types": types,
         "n_types": n_types,
+        "contact_model": contact_model(dem.rolling_model, dem.cohesion_energy_density_jm3 > 0),
         "liner_type": liner_type,
         "friction": friction,
         "restitution": restitution,
