@@ -27,7 +27,6 @@ manifest, so a run directory can be measured again on its own.
 from __future__ import annotations
 
 import math
-import shutil
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Literal, Optional
@@ -47,10 +46,10 @@ from chutecli.dem.deck import (
 )
 from chutecli.dem.engine import EngineProfile, Progress, run_and_record, run_folder
 from chutecli.dem.manifest import SCHEMA, RunManifest, new_run_id, write_manifest
+from chutecli.dem.run import write_run_inputs
 from chutecli.dem.timestep import MAX_RAYLEIGH_FRACTION, plan_timestep
 from chutecli.errors import CaseError
-from chutecli.io import write_text
-from chutecli.geometry.mesh import TriMesh, facets_for_arc, orient_facets, ruled_strip, write_stl_ascii, write_vtk
+from chutecli.geometry.mesh import TriMesh, facets_for_arc, orient_facets, ruled_strip
 from chutecli.spec.model import Case
 
 TestName = Literal["slump", "hopper"]
@@ -408,14 +407,7 @@ class BenchTemplate:
 
     def write_inputs(self, directory: Path) -> RunManifest:
         text, meshes, ctx = render_bench_deck(self.case, self.test, n_procs=self.n_procs)
-        (directory / "meshes").mkdir(parents=True, exist_ok=True)
-        (directory / "dumps").mkdir(exist_ok=True)
-        for name, mesh in meshes.items():
-            write_stl_ascii(mesh, directory / "meshes" / f"{name}.stl")
-        write_vtk(meshes, directory / "geometry.vtk")
-        write_text(directory / BENCH_DECK, text)
-        if self.case.source and Path(self.case.source).is_file():
-            shutil.copyfile(self.case.source, directory / "case.yaml")
+        write_run_inputs(directory, self.case, BENCH_DECK, text, meshes)
         geom: BenchGeometry = ctx["_geometry"]
         manifest = RunManifest.model_validate({
             "schema": SCHEMA,

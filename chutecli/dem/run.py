@@ -19,6 +19,24 @@ from chutecli.spec.model import Case
 log = logging.getLogger("chutecli")
 
 
+def write_run_inputs(directory: Path, case: Case, deck_name: str, text: str, meshes: dict, *,
+                     shown: Optional[list[str]] = None, dump_columns: Optional[tuple[str, ...]] = None) -> None:
+    """What every run template writes: meshes/*.stl, an empty dumps/, geometry.vtk of the
+    ``shown`` meshes (default all), the deck, a copy of the case file, and for binary
+    dumps the column names they will need (``dumps/columns.txt``)."""
+    (directory / "meshes").mkdir(parents=True, exist_ok=True)
+    (directory / "dumps").mkdir(exist_ok=True)
+    if dump_columns is not None:
+        # binary dumps carry no column names: the reader takes them from here
+        write_text(directory / "dumps" / COLUMNS_FILE, " ".join(dump_columns) + "\n")
+    for name, mesh in meshes.items():
+        write_stl_ascii(mesh, directory / "meshes" / f"{name}.stl")
+    write_vtk({k: meshes[k] for k in (shown if shown is not None else meshes)}, directory / "geometry.vtk")
+    write_text(directory / deck_name, text)
+    if case.source and Path(case.source).is_file():
+        shutil.copyfile(case.source, directory / "case.yaml")
+
+
 @dataclass(frozen=True)
 class TransferTemplate:
     """Writes a transfer run's inputs; knows nothing of how the engine is started."""
@@ -28,16 +46,8 @@ class TransferTemplate:
 
     def write_inputs(self, directory: Path) -> RunManifest:
         text, meshes, ctx = render_deck(self.case, n_procs=self.n_procs)
-        (directory / "meshes").mkdir(parents=True, exist_ok=True)
-        (directory / "dumps").mkdir(exist_ok=True)
-        # binary dumps carry no column names: the reader takes them from here
-        write_text(directory / "dumps" / COLUMNS_FILE, " ".join(ctx["dump_columns"]) + "\n")
-        for name, mesh in meshes.items():
-            write_stl_ascii(mesh, directory / "meshes" / f"{name}.stl")
-        write_vtk({k: v for k, v in meshes.items() if k not in ("insert_face", "sink")}, directory / "geometry.vtk")
-        write_text(directory / DECK_NAME, text)
-        if self.case.source and Path(self.case.source).is_file():
-            shutil.copyfile(self.case.source, directory / "case.yaml")
+        write_run_inputs(directory, self.case, DECK_NAME, text, meshes,
+                         shown=[k for k in meshes if k not in ("insert_face", "sink")], dump_columns=ctx["dump_columns"])
         c = self.case
         arcs = {kind: ArcRecord(centre_m=tuple(arc.centre_m), radius_m=arc.radius_m, theta_start_deg=arc.theta_start_deg,
                                 theta_end_deg=arc.theta_end_deg, width_m=arc.width_m)
