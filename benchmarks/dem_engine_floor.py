@@ -84,7 +84,8 @@ VARIANTS: dict[str, Callable[[str], str]] = {
     "bin size x 0.5": _binsize(0.5),
     "bin size x 1.5": _binsize(1.5),
     "no dumps": _sub(r"^dump .*\n(dump_modify .*\n)?", ""),
-    "binary dumps": _sub(r"particles_\*\.dump", "particles_*.bin"),
+    "text dumps (before binary)": _sub(r"particles_\*\.bin", "particles_*.dump"),
+    "skin x 2.0": _scale_line("neighbor", 2.0),
     "dump unsorted": _sub(r"^dump_modify dmp sort id\n", ""),
 }
 
@@ -123,7 +124,7 @@ def run_variant(base: Path, name: str, edit: Callable[[str], str], n_procs: int)
         return {"variant": name, "exit_code": code, "error": (work / "screen.log").read_text().splitlines()[-1:]}
     steps, thermo_wall = particle_steps(work / "screen.log")
     dumps = sorted((work / "dumps").glob("particles_*"))
-    return {"variant": name, "n_procs": n_procs, "particle_steps_per_cpu_s": steps / (cpu / n_procs) / n_procs,
+    return {"variant": name, "n_procs": n_procs, "particle_steps_per_cpu_s": steps / cpu,
             "particle_steps": steps, "cpu_s": cpu, "wall_s": wall, "thermo_wall_s": thermo_wall,
             "dump_mb": sum(p.stat().st_size for p in dumps) / 1e6, "exit_code": 0}
 
