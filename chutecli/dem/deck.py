@@ -53,6 +53,9 @@ INSERT_OFFSET_M = 0.1
 #: Per-particle columns of the transfer dumps: what the reduction (id, x, y, z, vx, vz,
 #: mass) and the particles' VTK export (vy, radius) read.
 DUMP_COLUMNS = ("id", "x", "y", "z", "vx", "vy", "vz", "radius", "mass")
+#: ``dem.insertion: drop``: the insertion face's lowest point above the belt [m] (the
+#: stream falls ~0.1 m onto the belt, landing at ~1.4 m/s across it).
+DROP_HEIGHT_M = 0.1
 #: Thermo lines per simulated second (the progress bar reads them).
 THERMO_PER_S = 100
 
@@ -176,6 +179,8 @@ def auxiliary_meshes(case: Case, meshes: dict[str, TriMesh]) -> dict[str, TriMes
     start = tangent - (case.dem.feed_length_m - INSERT_OFFSET_M) * travel
     half = 0.5 * min(b.width_m + 2 * d, fc.belt_width_m - d)
     h0, h1 = 0.5 * d, max(1.5 * b.height_m, 3 * d)
+    if case.dem.insertion == "drop":
+        h0, h1 = h0 + DROP_HEIGHT_M, h1 + DROP_HEIGHT_M
     face = _rect("insert_face", start + h0 * normal - half * np.array([0, 1, 0]), [0, 2 * half, 0], (h1 - h0) * normal)
     lo, hi = domain_bounds(meshes, 0.0)
     x_sink = hi[0] - 0.02

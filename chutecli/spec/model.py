@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import math
 import re
-from typing import Annotated, Literal, Optional
+from typing import Annotated, Literal, Optional, Union
 
 from pydantic import AfterValidator, BaseModel, BeforeValidator, ConfigDict, Field, PrivateAttr, model_validator
 
@@ -326,6 +326,11 @@ class DEM(_Section):
 
     #: Length of feed belt modelled upstream of the pulley's tangent point [m].
     feed_length_m: ModelLength = 0.6
+    #: How the stream enters the feed belt: ``belt`` - inserted in a layer on the belt at belt
+    #: velocity (the default); ``drop`` - poured from ``DROP_HEIGHT_M`` above the belt, moving
+    #: with the belt but falling onto it, so it lands, bounces and packs into its own burden
+    #: (a set-up difference the recordings cannot see; used for the observation nulls).
+    insertion: Literal["belt", "drop"] = "belt"
     #: Length of receiving belt modelled past the spoon's exit (or the stream's landing) [m].
     receiving_length_m: ModelLength = 0.6
     #: Height of the hood's and spoon's side walls, measured from the liner [m].
@@ -367,11 +372,91 @@ class DEM(_Section):
         return self
 
 
+class TrackedParticles(_Section):
+    """Speeds of particles tracked by hand on high-speed video, a few per angular bin.
+
+    Defaults: the paper's hood recordings (Hastie, Grima & Wypych 2008, section 5.1 and
+    Table 2): a Redlake X3 camera at 1000 frames per second, particles tracked manually
+    "at five degree increments" next to the liner, 8-31 per bin (14: Table 2's 45 deg bin
+    at 5 t/h).  The tracking error is chute's estimate (the paper gives none):
+    ``position_error_m`` half a pixel of a 1280 px frame over a ~1.3 m field of view, a
+    speed read over ``frames_apart`` frames, so the noise per velocity component is
+    sqrt(2) x position error / (frames_apart / frame rate) = 0.141 m/s.
+    """
+
+    kind: Literal["tracked_particles"]
+    #: Which particles are tracked: ``liner`` - the layer next to the liner (centre within one
+    #: diameter of it), where the paper's Matlab analysis of DEM read its velocities (section 5.3).
+    layer: Literal["liner"] = "liner"
+    #: Most distinct particles tracked per bin, each read once.
+    count_per_bin: Annotated[int, Field(strict=True, ge=1, le=1_000_000_000, description="[1, 1_000_000_000]: particles tracked per bin")] = 14
+    #: Fewer distinct particles than this in a bin and nothing is reported there.
+    min_per_bin: Annotated[int, Field(strict=True, ge=1, le=1_000_000_000, description="[1, 1_000_000_000]: particles per bin")] = 5
+    #: Angular bin width [deg] (section 5.1: "five degree increments").
+    bin_width_deg: bounded(0.1, 30, "angular bin width [deg]") = 5.0
+    #: Camera frame rate [1/s] (section 5.1: 1000 frames per second).
+    frame_rate_hz: bounded(1, 1e7, "camera frame rates [1/s]") = 1000.0
+    #: Frames between the two positions a speed is read from.
+    frames_apart: Annotated[int, Field(strict=True, ge=1, le=100_000, description="[1, 100_000]: frames between the two positions of a speed")] = 5
+    #: Error of a hand-clicked particle centre, per coordinate [m].
+    position_error_m: bounded(0, 0.1, "a clicked position's error [m]") = 0.5e-3
+    #: Tracking noise per velocity component [m/s]; default from the three keys above.
+    tracking_noise_mps: Optional[bounded(0, 10, "tracking noise [m/s]")] = None
+
+    @property
+    def speed_noise_mps(self) -> float:
+        """Tracking noise per velocity component [m/s]."""
+        if self.tracking_noise_mps is not None:
+            return float(self.tracking_noise_mps)
+        return math.sqrt(2) * self.position_error_m * self.frame_rate_hz / self.frames_apart
+
+
+class GridEnvelope(_Section):
+    """A free stream's lower and upper limit read off a grid behind it on a few photographs.
+
+    Defaults: the paper's trajectory recordings (section 4.1): a 100 mm square grid behind
+    the hoodless stream, still photographs of small regions.  The number of photographs per
+    station, the stations' spacing and the reading resolution are chute's estimates (the
+    paper gives none): 3 photographs, a station every quarter grid square (25 mm), limits
+    read by eye to a tenth of a square (10 mm), at the particles' visible outline (``edge``).
+    """
+
+    kind: Literal["grid_envelope"]
+    #: Side of the grid's squares [m] (section 4.1: 100 mm).
+    grid_spacing_m: bounded(0.001, 10, "grid squares [m]") = 0.1
+    #: Spacing of the x stations the limits are read at [m].
+    station_spacing_m: bounded(0.001, 10, "station spacing [m]") = 0.025
+    #: Particles within this distance of a station's line are read there [m].
+    station_halfwidth_m: bounded(1e-4, 1, "half width of a station's strip [m]") = 0.005
+    #: Photographs looked at per station.
+    photographs: Annotated[int, Field(strict=True, ge=1, le=100_000, description="[1, 100_000]: photographs per station")] = 3
+    #: Resolution the limits are read to [m].
+    reading_resolution_m: bounded(1e-6, 1, "reading resolution [m]") = 0.010
+    #: What is read: ``edge`` - the particles' outline (lowest bottom, highest top), as a
+    #: photograph shows it; ``centre`` - the particles' centres.
+    reads: Literal["edge", "centre"] = "edge"
+    #: Stations with fewer particles on their photographs are dropped.
+    min_per_station: Annotated[int, Field(strict=True, ge=1, le=1_000_000, description="[1, 1_000_000]: particles per station")] = 5
+
+
+class RawTracks(_Section):
+    """Raw particle tracks (``track_id,t_s,x_m,z_m``), binned like DEM speeds: every position counts."""
+
+    kind: Literal["raw_tracks"]
+
+
+RecordingMethod = Annotated[Union[TrackedParticles, GridEnvelope, RawTracks], Field(discriminator="kind")]
+
+
 class Recording(_Section):
     zone: Literal["hood", "spoon", "trajectory"]
     #: CSV path, relative to the case file's folder.
     file: Annotated[Text, Field(min_length=1, max_length=4096)]
     label: Optional[Annotated[Text, Field(max_length=200)]] = None
+    #: How the recording was taken (docs/observation-model.md).  Default: the ``# method:``
+    #: line of the file's header, else the paper's method for the file's kind (binned:
+    #: ``tracked_particles``, envelope: ``grid_envelope``, tracks: ``raw_tracks``).
+    method: Optional[RecordingMethod] = None
 
 
 class SlumpTest(_Section):

@@ -9,7 +9,10 @@ A recordings file is CSV with a header, of one of three kinds, told apart by the
 
 Malformed files raise :class:`~chutecli.errors.CaseError` naming the recordings file,
 the row and column, and what was expected.  Lines starting with ``#`` are comments
-(used to cite where the numbers come from).
+(used to cite where the numbers come from); one of them may say how the recording was
+taken, ``# method: {kind: tracked_particles, count_per_bin: 20}`` (a YAML mapping of
+:data:`~chutecli.spec.model.RecordingMethod`), which the case file's ``recordings[].method``
+overrides.
 
 Rules for binned velocities, so that no bin counts for more or less than it measured:
 
@@ -29,13 +32,13 @@ import logging
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Union
+from typing import Optional, Union
 
 import numpy as np
 
 from chutecli.errors import CaseError
 from chutecli.spec.files import data_lines, read_text
-from chutecli.spec.model import Case, Recording
+from chutecli.spec.model import Case, GridEnvelope, RawTracks, Recording, RecordingMethod, TrackedParticles
 from chutecli.tables import Envelope, Tracks, VelocityTable
 
 BINNED = ("theta_deg", "v_avg_mps", "v_min_mps", "v_max_mps", "n")
@@ -62,6 +65,8 @@ class LoadedRecording:
     data: RecordingData
     #: What the reader changed and why (dropped empty bins), for the report and the diagnosis.
     notes: tuple[str, ...] = ()
+    #: How it was taken: the case's ``method``, else the file's ``# method:`` line, else the default.
+    method: Optional[RecordingMethod] = None
 
     @property
     def zone(self) -> str:
@@ -230,6 +235,44 @@ def check_diagnosable(recordings: list[LoadedRecording]) -> None:
                                               f"{MIN_DIAGNOSIS_BINS} per zone to tell a mismatch from the rig's scatter")
 
 
+#: The method a recording of each table type is taken by when neither case nor file says.
+DEFAULT_METHOD = {VelocityTable: TrackedParticles, Envelope: GridEnvelope, Tracks: RawTracks}
+
+
+def header_method(path: Path, text: str) -> Optional[RecordingMethod]:
+    """The ``# method: {...}`` comment line of a recordings file, validated; None without one."""
+    import yaml
+    from pydantic import TypeAdapter, ValidationError
+
+    for line_no, line in enumerate(text.splitlines(), start=1):
+        body = line.strip()
+        if not body.startswith("#"):
+            continue
+        body = body.lstrip("#").strip()
+        if not body.startswith("method:"):
+            continue
+        try:
+            value = yaml.safe_load(body[len("method:"):])
+            return TypeAdapter(RecordingMethod).validate_python(value)
+        except (yaml.YAMLError, ValidationError) as exc:
+            why = exc.errors()[0]["msg"] if isinstance(exc, ValidationError) else "not a YAML mapping"
+            raise CaseError(path, f"line {line_no} (# method:)", f"expected a recording method mapping, {why}") from None
+    return None
+
+
+def recording_method(case: Case, index: int, path: Path, data: RecordingData) -> RecordingMethod:
+    """How recording ``index`` was taken; a method that cannot have made its table is an error."""
+    method = case.recordings[index].method or header_method(path, read_text(path))
+    expected = DEFAULT_METHOD[type(data)]
+    if method is None:
+        return expected(kind=expected.model_fields["kind"].annotation.__args__[0])
+    if not isinstance(method, expected):
+        raise CaseError(case.source or "<case>", f"recordings[{index}].method.kind",
+                        f"{path.name} holds a {type(data).__name__}, which a {method.kind!r} recording cannot make: "
+                        f"expected {expected.model_fields['kind'].annotation.__args__[0]!r}")
+    return method
+
+
 def load_recordings(case: Case) -> list[LoadedRecording]:
     """Load every recording the case names, resolving paths against the case's folder."""
     base = Path(case.source).parent if case.source else Path.cwd()
@@ -241,5 +284,5 @@ def load_recordings(case: Case) -> list[LoadedRecording]:
         if rec.zone in ("hood", "spoon") and getattr(case, rec.zone) is None:
             raise CaseError(case.source or "<case>", f"recordings[{i}].zone", f"the case has no {rec.zone}")
         data, notes = read_recording(path, rec.zone, _arc_range(case, rec.zone))
-        out.append(LoadedRecording(i, rec, path, data, notes))
+        out.append(LoadedRecording(i, rec, path, data, notes, recording_method(case, i, path, data)))
     return out
