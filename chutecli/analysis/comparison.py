@@ -126,9 +126,16 @@ def velocity_metrics(aligned: pd.DataFrame, zone: str) -> dict:
     }
 
 
+#: Envelope quantities compared, by stream name: the two limits and, separately, the centre
+#: line (a shift: slip, drag) and the width (the feed, the reading).
+ENVELOPE_STREAMS = {"lower": "z_lower", "upper": "z_upper", "centre": "z_centre", "width": "z_width"}
+
+
 def align_envelope(x_model_m, z_model_m, env: Envelope, stream: str) -> pd.DataFrame:
-    """One row per recorded x station: the model stream's z against the envelope's limit."""
-    limit = env.z_lower_m if stream == "lower" else env.z_upper_m
+    """One row per recorded x station: the model stream's z (or width) against the envelope's."""
+    from chutecli.analysis.observe import envelope_quantities
+
+    limit = envelope_quantities(env)[ENVELOPE_STREAMS[stream]][1]
     frame = pd.DataFrame({
         "x_m": env.x_m,
         "z_lower_m": env.z_lower_m,
@@ -138,6 +145,8 @@ def align_envelope(x_model_m, z_model_m, env: Envelope, stream: str) -> pd.DataF
     })
     frame["residual_m"] = frame.z_model_m - frame.z_recorded_m
     frame["inside_min_max"] = (frame.z_model_m >= frame.z_lower_m) & (frame.z_model_m <= frame.z_upper_m)
+    if stream == "width":
+        frame["inside_min_max"] = np.nan
     return frame
 
 
@@ -153,7 +162,7 @@ def envelope_metrics(aligned: pd.DataFrame) -> dict:
         "rmse_m": float(math.sqrt(np.mean(res**2))),
         "last_x_m": float(both.x_m.iloc[last]),
         "last_error_m": float(res[last]),
-        "share_inside_min_max": float(both.inside_min_max.mean()),
+        "share_inside_min_max": float(both.inside_min_max.mean()) if both.inside_min_max.notna().all() else None,
     }
 
 
@@ -167,6 +176,9 @@ class RecordedTable:
     file: str
     data: object  # VelocityTable | Envelope
     binned_from_tracks: bool = False
+    #: How the recording was taken (:data:`chutecli.spec.model.RecordingMethod`); the
+    #: simulation is read the same way (:mod:`chutecli.analysis.observe`).
+    method: object = None
 
 
 def recorded_tables(case, recordings) -> tuple[list[RecordedTable], list[str]]:
@@ -185,10 +197,21 @@ def recorded_tables(case, recordings) -> tuple[list[RecordedTable], list[str]]:
                 continue
             arc = getattr(case, rec.zone)
             data = bin_tracks(rec.zone, arc.centre_m, data, theta_range_deg=(arc.theta_start_deg, arc.theta_end_deg))
-            out.append(RecordedTable(rec.zone, rec.label, str(rec.path), data, True))
+            out.append(RecordedTable(rec.zone, rec.label, str(rec.path), data, True, recording_method(rec, data)))
         else:
-            out.append(RecordedTable(rec.zone, rec.label, str(rec.path), data))
+            out.append(RecordedTable(rec.zone, rec.label, str(rec.path), data, method=recording_method(rec, data)))
     return out, notes
+
+
+def recording_method(rec, data):
+    """The method a loaded recording was taken by (its own, else the default of its table type)."""
+    from chutecli.analysis.observe import default_method
+
+    method = getattr(rec, "method", None)
+    if method is not None:
+        return method
+    return default_method("raw_tracks" if isinstance(rec.data, Tracks) else
+                          "grid_envelope" if isinstance(data, Envelope) else "tracked_particles")
 
 
 # ------------------------------------------------------------------ one case
@@ -202,26 +225,71 @@ class MethodProfile:
     streams: dict = field(default_factory=dict)  # "lower"/"upper" -> (x_m, z_m)
 
 
-def roberts_profile(name: str, flow) -> MethodProfile:
-    return MethodProfile(name, "roberts", {z.zone: (z.theta_deg, z.v_mps) for z in flow.zones})
+def _stream_profiles(x, lower, upper) -> dict:
+    return {"lower": (x, lower), "upper": (x, upper), "centre": (x, 0.5 * (lower + upper)), "width": (x, upper - lower)}
 
 
-def dem_profile(name: str, tables: dict, envelope: Optional[Envelope]) -> MethodProfile:
+def roberts_profile(name: str, flow, methods: Optional[dict] = None) -> MethodProfile:
+    """Roberts' speeds, read as each zone was recorded when ``methods`` (zone -> method) says how."""
+    from chutecli.analysis.observe import observe_speed_stream
+
     velocity = {}
+    for z in flow.zones:
+        method = (methods or {}).get(z.zone)
+        if method is not None and method.kind != "grid_envelope":
+            velocity[z.zone] = observe_speed_stream(method, z.zone, z.theta_deg, z.v_mps).profile("speed")
+        else:
+            velocity[z.zone] = (z.theta_deg, z.v_mps)
+    return MethodProfile(name, "roberts", velocity)
+
+
+def dem_profile(name: str, tables: dict, envelope: Optional[Envelope], dem=None, methods: Optional[dict] = None,
+                notes: Optional[list] = None) -> MethodProfile:
+    """A DEM result's profile; read as each zone was recorded when it kept its dumps (``dem``, ``methods``)."""
+    from chutecli.analysis.observe import observe_dem_tables
+
+    velocity, streams = {}, {}
     for zone, t in tables.items():
         ok = t.valid & (t.n > 0)
         velocity[zone] = (t.theta_deg[ok], t.v_avg_mps[ok])
-    streams = {}
     if envelope is not None:
-        streams = {"lower": (envelope.x_m, envelope.z_lower_m), "upper": (envelope.x_m, envelope.z_upper_m)}
-    return MethodProfile(name, "dem", velocity, streams)
+        streams = _stream_profiles(envelope.x_m, envelope.z_lower_m, envelope.z_upper_m)
+    read_as = set()
+    for zone, method in (methods or {}).items():
+        if dem is None or method is None:
+            continue
+        observed, note = observe_dem_tables(method, zone, dem)
+        if observed is None:
+            if notes is not None and note not in notes:
+                notes.append(note)
+            continue
+        read_as.add(method.kind)
+        if zone == "trajectory":
+            x, lower = observed.profile("z_lower")
+            upper = observed.profile("z_upper")[1]
+            streams = _stream_profiles(x, lower, upper)
+        else:
+            velocity[zone] = observed.profile("speed")
+    label = f"{name}, read as recorded" if read_as else name
+    return MethodProfile(label, "dem", velocity, streams)
 
 
-def trajectory_profiles(study) -> list[MethodProfile]:
+def trajectory_profiles(study, methods: Optional[dict] = None) -> list[MethodProfile]:
+    """Every applicable trajectory method; its lines read off the grid when the trajectory was recorded so."""
+    from chutecli.analysis.observe import stream_reading
+
+    method = (methods or {}).get("trajectory")
     out = []
     for res in study.methods.values():
-        if res.applicable:
-            out.append(MethodProfile(res.label, "trajectory", {}, {s: res.paths[s] for s in ("lower", "upper") if s in res.paths}))
+        if not res.applicable:
+            continue
+        streams = {s: res.paths[s] for s in ("lower", "upper") if s in res.paths}
+        if len(streams) == 2:
+            x = np.asarray(streams["lower"][0], float)
+            upper = model_at(streams["upper"][0], streams["upper"][1], x)
+            reading = stream_reading(method, study.case, x, np.asarray(streams["lower"][1], float), upper)
+            streams = _stream_profiles(x, reading["z_lower"][0], reading["z_upper"][0])
+        out.append(MethodProfile(res.label, "trajectory", {}, streams))
     return out
 
 
@@ -266,7 +334,7 @@ def compare_case(case_name: str, recorded: list[RecordedTable], methods: list[Me
                              "kind": m.kind, "stream": "", **metrics})
                 bins[key] = aligned
             elif isinstance(rec.data, Envelope):
-                for stream in ("lower", "upper"):
+                for stream in ENVELOPE_STREAMS:
                     if stream not in m.streams:
                         continue
                     x, z = m.streams[stream]
@@ -337,6 +405,9 @@ def compare_operating_point(index: int, case, recordings, mu_e_values=(), dem=No
     from chutecli.predict.transfer import predict_flow
 
     recorded, notes = recorded_tables(case, recordings)
+    methods: dict = {}
+    for rec in recorded:
+        methods.setdefault(rec.zone, rec.method)
     flows = {}
     if case.hood is not None or case.spoon is not None:
         flows[roberts_label(case)] = predict_flow(case, recordings=recordings)
@@ -345,11 +416,11 @@ def compare_operating_point(index: int, case, recordings, mu_e_values=(), dem=No
             if label not in flows:
                 flows[label] = predict_flow(with_equivalent_friction(case, mu), recordings=recordings)
     study = study_trajectories(case, recordings=recordings)
-    methods = [roberts_profile(label, f) for label, f in flows.items()]
+    profiles = [roberts_profile(label, f, methods) for label, f in flows.items()]
     particles = None
     if dem is not None:
-        methods.append(dem_profile(dem.label, dem.tables, dem.envelope))
+        profiles.append(dem_profile(dem.label, dem.tables, dem.envelope, dem, methods, notes))
         particles = last_particles(dem.directory)
-    methods += trajectory_profiles(study)
-    comparison = compare_case(case.name, recorded, methods, notes)
+    profiles += trajectory_profiles(study, methods)
+    comparison = compare_case(case.name, recorded, profiles, notes)
     return OperatingPointComparison(index, case, recordings, recorded, flows, study, dem, particles, comparison)

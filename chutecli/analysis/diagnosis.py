@@ -83,6 +83,14 @@ class OperatingPointData:
     def label(self) -> str:
         return self.case.name
 
+    @property
+    def methods(self) -> dict:
+        """zone -> how that zone was recorded (the first recording of the zone decides)."""
+        out: dict = {}
+        for rec in self.recorded:
+            out.setdefault(rec.zone, rec.method)
+        return out
+
 
 def operating_points(cases: list[Case], recordings: list[list], dem: list[Optional[DemTables]]) -> list[OperatingPointData]:
     out = []
@@ -95,13 +103,19 @@ def operating_points(cases: list[Case], recordings: list[list], dem: list[Option
 
 
 # ------------------------------------------------------------------- surrogate models
-def analytic_values(case: Case, requests: dict[tuple[str, str], np.ndarray]) -> dict[tuple[str, str], np.ndarray]:
+def analytic_values(case: Case, requests: dict[tuple[str, str], np.ndarray],
+                    methods: Optional[dict] = None) -> dict[tuple[str, str], np.ndarray]:
     """The analytic models' values at the requested positions; NaN where they do not reach.
 
     ``requests`` maps (zone, quantity) to positions: hood/spoon ``speed`` at angles [deg],
-    trajectory ``z_lower``/``z_upper`` at x [m].  A case the models cannot follow (the
-    stream misses the hood) gives NaN everywhere.
+    trajectory ``z_lower``/``z_upper``/``z_centre``/``z_width`` at x [m].  ``methods``
+    (zone -> recording method) reads the modelled stream as that zone was recorded
+    (:mod:`chutecli.analysis.observe`: the expected reading); without it the model's own
+    lines and speeds are returned.  A case the models cannot follow (the stream misses
+    the hood) gives NaN everywhere.
     """
+    from chutecli.analysis.observe import expected_tracked_speed, stream_reading
+
     from chutecli.predict.transfer import free_flight, predict_flow
     from chutecli.predict.trajectory import material_terminal_velocity, stream_launches
 
@@ -121,15 +135,18 @@ def analytic_values(case: Case, requests: dict[tuple[str, str], np.ndarray]) -> 
                 z = getattr(flow, zone, None) if zone in ("hood", "spoon") else None
                 if z is not None:
                     out[(zone, quantity)] = model_at(z.theta_deg, z.v_mps, pos)
+                    method = (methods or {}).get(zone)
+                    if getattr(method, "kind", None) == "tracked_particles":
+                        out[(zone, quantity)] = expected_tracked_speed(out[(zone, quantity)], method.speed_noise_mps)
         if any(zone == "trajectory" for zone, _ in requests):
             drag = material_terminal_velocity(case) if case.chute_flow.air_drag else None
             launches = stream_launches(case)
+            paths = {stream: free_flight(*launches[stream], drag) for stream in ("lower", "upper")}
             for (zone, quantity), pos in requests.items():
                 if zone != "trajectory":
                     continue
-                stream = "lower" if quantity == "z_lower" else "upper"
-                path = free_flight(*launches[stream], drag)
-                out[(zone, quantity)] = model_at(path.x_m, path.z_m, pos)
+                lines = [model_at(paths[s].x_m, paths[s].z_m, pos) for s in ("lower", "upper")]
+                out[(zone, quantity)] = stream_reading((methods or {}).get(zone), case, pos, *lines)[quantity][0]
     except (CaseError, ValueError) as exc:
         log.debug("surrogate not evaluated for %s: %s", case.name, exc)
     return out
@@ -147,19 +164,36 @@ def _velocity_rows(op: OperatingPointData, zone: str, table: VelocityTable) -> p
     return frame.sort_values("position", ascending=(zone != "hood"), kind="stable")
 
 
+#: An envelope enters as its centre line and its width, separately: a width difference (the
+#: feed, the reading) is then never taken for a shift of the stream (slip, drag).
+ENVELOPE_QUANTITIES = ("z_centre", "z_width")
+
+
 def _envelope_rows(op: OperatingPointData, env: Envelope) -> list[pd.DataFrame]:
+    from chutecli.analysis.observe import envelope_quantities
+
     rows = []
-    for quantity, values in (("z_lower", env.z_lower_m), ("z_upper", env.z_upper_m)):
+    for quantity, (x, values) in envelope_quantities(env).items():
+        if quantity not in ENVELOPE_QUANTITIES:
+            continue
         ok = np.isfinite(values)
         rows.append(pd.DataFrame({
-            "op": op.index, "zone": "trajectory", "quantity": quantity, "position": env.x_m[ok],
+            "op": op.index, "zone": "trajectory", "quantity": quantity, "position": x[ok],
             "observed": values[ok], "se_rec": np.nan, "se_rec_source": "grid floor", "n": np.nan,
         }).sort_values("position", kind="stable"))
     return rows
 
 
-def dem_values(dem: DemTables, zone: str, quantity: str, pos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """A DEM result's values at the recordings' positions and their standard errors (NaN outside)."""
+def dem_values(dem: DemTables, zone: str, quantity: str, pos: np.ndarray,
+               method=None) -> tuple[np.ndarray, np.ndarray]:
+    """A DEM result's values at the recordings' positions and their standard errors (NaN outside).
+
+    Read as ``method`` reads (default: the paper's method of the zone) when the result kept
+    its dumps (:func:`dem_observed`); else its own tables.
+    """
+    observed = dem_observed(dem, zone, quantity, pos, method)
+    if observed is not None:
+        return observed[0], observed[2]
     if zone in ("hood", "spoon"):
         t = dem.tables.get(zone)
         if t is None:
@@ -170,8 +204,58 @@ def dem_values(dem: DemTables, zone: str, quantity: str, pos: np.ndarray) -> tup
     env = dem.envelope
     if env is None:
         return np.full(pos.shape, np.nan), np.full(pos.shape, np.nan)
-    values = env.z_lower_m if quantity == "z_lower" else env.z_upper_m
-    return model_at(env.x_m, values, pos), np.zeros(pos.shape)
+    from chutecli.analysis.observe import envelope_quantities
+
+    x, values = envelope_quantities(env)[quantity]
+    return model_at(x, values, pos), np.zeros(pos.shape)
+
+
+def dem_observed(dem: DemTables, zone: str, quantity: str, pos: np.ndarray, method=None):
+    """(expected reading, scatter of one reading, its standard error) of a DEM result read by
+    ``method`` at the positions, or None when the result kept no dumps to read
+    (:func:`chutecli.analysis.observe.observe_dem_tables`)."""
+    from chutecli.analysis.observe import default_method, observe_dem_tables
+
+    if method is None:
+        method = default_method("grid_envelope" if zone == "trajectory" else "tracked_particles")
+    observed, note = observe_dem_tables(method, zone, dem)
+    if observed is None:
+        log.info("%s", note)
+        return None
+    return observed.at(quantity, pos)
+
+
+def observed_baseline(op: OperatingPointData, requests: dict, notes: list[str]):
+    """The baseline read the way each zone was recorded (:mod:`chutecli.analysis.observe`).
+
+    Returns per (zone, quantity): the expected reading, its standard error (se_sim), one
+    reading's scatter (for zones whose recordings state none: the envelope) and its source.
+    """
+    from chutecli.analysis.observe import stream_reading
+
+    methods = op.methods
+    base, se_sim, scatter = {}, {}, {}
+    if op.dem is not None:
+        source = "observation model (resampled DEM)"
+        for key, pos in requests.items():
+            observed = dem_observed(op.dem, *key, pos, methods.get(key[0]))
+            if observed is None:
+                base[key], se_sim[key] = dem_values(op.dem, *key, pos)
+                source = "grid floor"
+                if f"{op.label}: DEM read as its own tables" not in notes:
+                    notes.append(f"{op.label}: DEM read as its own tables (no dumps kept), not as the recordings were taken")
+            else:
+                base[key], scatter[key], se_sim[key] = observed
+        return base, se_sim, scatter, source
+    base = analytic_values(op.case, requests, methods)
+    se_sim = {key: np.zeros(np.shape(pos)) for key, pos in requests.items()}
+    for key, pos in requests.items():
+        if key[0] == "trajectory":
+            lines = analytic_values(op.case, {("trajectory", "z_lower"): pos, ("trajectory", "z_upper"): pos})
+            reading = stream_reading(methods.get("trajectory"), op.case, pos, lines[("trajectory", "z_lower")],
+                                     lines[("trajectory", "z_upper")])
+            scatter[key] = reading[key[1]][1]
+    return base, se_sim, scatter, "observation model (analytic stream)"
 
 
 def build_observations(ops: list[OperatingPointData]) -> tuple[pd.DataFrame, list[str]]:
@@ -199,19 +283,16 @@ def build_observations(ops: list[OperatingPointData]) -> tuple[pd.DataFrame, lis
             continue
         frame = pd.concat(frames, ignore_index=True)
         requests = {key: g.position.to_numpy(float) for key, g in frame.groupby(["zone", "quantity"], sort=False)}
-        if op.dem is not None:
-            base = {}
-            se_sim = {}
-            for key, pos in requests.items():
-                base[key], se_sim[key] = dem_values(op.dem, *key, pos)
-        else:
-            base = analytic_values(op.case, requests)
-            se_sim = {key: np.zeros(np.shape(pos)) for key, pos in requests.items()}
+        base, se_sim, scatter, source = observed_baseline(op, requests, notes)
         frame["baseline"] = np.nan
         frame["se_sim"] = np.nan
         for key, g in frame.groupby(["zone", "quantity"], sort=False):
             frame.loc[g.index, "baseline"] = base[key]
             frame.loc[g.index, "se_sim"] = se_sim[key]
+            if key[0] == "trajectory" and key in scatter:
+                # one reading's own scatter, from the observation model (the recording gives none)
+                frame.loc[g.index, "se_rec"] = scatter[key]
+                frame.loc[g.index, "se_rec_source"] = source
         parts.append(frame)
     if not parts:
         raise CaseError(ops[0].case.source if ops else "<case>", "recordings",
@@ -223,7 +304,8 @@ def build_observations(ops: list[OperatingPointData]) -> tuple[pd.DataFrame, lis
             notes.append(f"{ops[op].label}: {len(g)} {zone} bin(s) lie outside the baseline simulation and are left out")
         obs = obs[~missing].reset_index(drop=True)
     speed = obs.quantity == "speed"
-    obs["floor"] = np.where(speed, unc.speed_floor(obs.observed), unc.ENVELOPE_FLOOR_M)
+    obs["floor"] = np.where(speed, unc.speed_floor(obs.observed),
+                            np.where(obs.quantity == "z_width", unc.ENVELOPE_WIDTH_FLOOR_M, unc.ENVELOPE_FLOOR_M))
     obs["se_model"] = 0.0
     for (op, zone, quantity), g in obs.groupby(["op", "zone", "quantity"], sort=False):
         kind = "DEM" if ops[op].dem is not None else "analytic"
@@ -259,7 +341,7 @@ class Predictor:
         except CaseError as exc:  # a value the case model refuses: the model cannot be evaluated there
             log.debug("%s", exc)
             return {key: np.full(np.shape(pos), np.nan) for key, pos in self._requests[op.index].items()}
-        return analytic_values(case, self._requests[op.index])
+        return analytic_values(case, self._requests[op.index], op.methods)
 
     def __call__(self, effects: dict[str, float]) -> np.ndarray:
         """Predicted value of every bin (NaN where the model does not reach)."""
@@ -557,6 +639,7 @@ class Diagnosis:
                 "speed_floor_mps": unc.SPEED_FLOOR_MPS,
                 "speed_floor_share": unc.SPEED_FLOOR_SHARE,
                 "envelope_floor_m": unc.ENVELOPE_FLOOR_M,
+                "envelope_width_floor_m": unc.ENVELOPE_WIDTH_FLOOR_M,
                 "dem_samples_per_particle": unc.DEM_SAMPLES_PER_PARTICLE,
                 "model_terms": {"file": unc.STRUCTURAL_TERMS.name,
                                 "source": unc.structural_terms().get("source"),
@@ -605,6 +688,8 @@ def locate(ops: list[OperatingPointData], obs: pd.DataFrame, pred: np.ndarray) -
         # z = (recorded - simulated)/sigma: negative means the simulation is faster / higher
         if g.quantity.iloc[0] == "speed":
             direction = "simulation too fast" if w.mean_z < 0 else "simulation too slow"
+        elif g.quantity.iloc[0] == "z_width":
+            direction = "simulated stream too wide" if w.mean_z < 0 else "simulated stream too narrow"
         else:
             direction = "simulated stream too high" if w.mean_z < 0 else "simulated stream too low"
         out.append(Mismatch(op, ops[op].label, zone, str(g.quantity.iloc[0]), float(pos[w.start]),

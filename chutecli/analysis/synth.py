@@ -7,34 +7,15 @@ each giving one speed from its positions on a few frames, reported as average, m
 maximum and count (no standard deviation).  Its trajectories (section 4) were read off
 still photographs against a 100 mm square grid.  The functions here replay both on the
 samples that :func:`chutecli.analysis.dem_reduce.reduce_run` keeps of a run's steady
-window (``DemResult.layer_samples`` and ``DemResult.free_points``):
-
-* **Velocity by angle.**  In each 5 deg bin (the bins of
-  :mod:`chutecli.analysis.binning`) at most ``n_per_bin`` *distinct* particles are
-  tracked, each once, on a random one of the frames it was seen in that bin.  Bins with
-  fewer than ``min_per_bin`` distinct particles are dropped (the rig would not report a
-  min-max from two pellets).
-* **Tracking noise.**  A hand-clicked position is off by sigma_x per coordinate on each
-  frame; a velocity from two frames dt apart is off by ``sqrt(2) sigma_x / dt`` per
-  velocity component, independently in x and z.  The recorded speed is the length of the
-  noisy velocity, ``hypot(v + e1, e2)`` with ``e1, e2 ~ N(0, sigma_v)``: unbiased along
-  the motion, and a small bias ``sigma_v^2 / (2 v)`` (4 mm/s at 2.5 m/s) across it, as a
-  real reading has.  Default sigma_v = 0.14 m/s: sigma_x = 0.5 mm (half a pixel of the
-  Redlake X3's 1280 px frame across a field of view of ~1.3 m, the hood's size - the
-  field of view is assumed, the paper does not give it - i.e. a careful manual click on
-  a 4.65 mm pellet) on frames 5 ms apart (5 frames at 1000 fps; at 2-3 m/s the pellet
-  moves 10-15 mm, two to three diameters, the least that is read reliably by eye).
-  Not modelled: that the camera sees the layer through the acrylic side wall (the
-  samples span the chute's width) and the framework that hid the paper's 5 deg bin.
-* **Trajectory envelope read off a grid.**  At x stations every ``x_station_m``
-  (default 25 mm: a quarter of the paper's 100 mm grid square, so that the smoke case's
-  short free throw of ~150 mm still gives seven stations), the free-stream particles
-  whose centre is within ``station_halfwidth_m`` (5 mm) of the station's vertical grid
-  line are looked at on ``n_photos`` random frames of the steady window (the paper's
-  still photographs of small regions); the lower and upper limit are the lowest and
-  highest of them, rounded to the nearest ``z_grid_m`` (default 10 mm: a tenth of a
-  grid square, what one reads by eye).  Stations with fewer than ``min_per_station``
-  particles on those photographs are dropped.
+window (``DemResult.layer_samples`` and ``DemResult.free_points``), with the observers
+of :mod:`chutecli.analysis.observe` - the same code ``chute compare`` and ``chute
+diagnose`` read a simulation with, so a synthetic recording and the simulation it is
+compared with are read alike.  That module's docstring and docs/observation-model.md
+describe the two methods (``tracked_particles``: at most ``n_per_bin`` distinct particles
+per 5 deg bin, each read once with 0.141 m/s tracking noise per velocity component;
+``grid_envelope``: the extremes of the particles 3 photographs show within 5 mm of a
+station every 25 mm, their outline read to 10 mm) and the sources of every default.
+The recordings' ``#`` header carries the method as a ``# method: {...}`` line.
 
 All randomness comes from the :class:`numpy.random.Generator` the caller passes in,
 so a seed fixes the recordings.  Nothing here knows how the run was made: which effect
@@ -52,20 +33,24 @@ from typing import Optional
 import numpy as np
 import pandas as pd
 
-from chutecli.analysis.binning import BIN_WIDTH_DEG, bin_speeds
+from chutecli.analysis.binning import BIN_WIDTH_DEG
+from chutecli.analysis.observe import OBSERVERS, particle_radius_m, read_speed  # noqa: F401 (read_speed: synth's API)
 from chutecli.io import write_text
+from chutecli.spec.model import GridEnvelope, TrackedParticles
 from chutecli.tables import Envelope, VelocityTable
 
+_TRACKED = TrackedParticles(kind="tracked_particles")
+_GRID = GridEnvelope(kind="grid_envelope")
 #: Table 2's counts run from 8 to 31 particles per bin; 14 is its 45 deg bin at 5 t/h.
-N_PER_BIN = 14
+N_PER_BIN = _TRACKED.count_per_bin
 #: Fewer distinct particles than this in a bin and the rig reports nothing there.
-MIN_PER_BIN = 5
+MIN_PER_BIN = _TRACKED.min_per_bin
 #: Position error of a hand-clicked particle centre, per coordinate and frame [m].
-POSITION_ERROR_M = 0.5e-3
+POSITION_ERROR_M = _TRACKED.position_error_m
 #: Time between the two frames a speed is read from [s] (5 frames at 1000 fps).
-FRAME_GAP_S = 5e-3
+FRAME_GAP_S = _TRACKED.frames_apart / _TRACKED.frame_rate_hz
 #: Tracking noise per velocity component, sqrt(2) sigma_x / dt [m/s] (0.141 m/s).
-SPEED_NOISE_MPS = math.sqrt(2) * POSITION_ERROR_M / FRAME_GAP_S
+SPEED_NOISE_MPS = _TRACKED.speed_noise_mps
 
 #: Columns of a binned recording as the rig writes it (the paper's Table 2: no v_std).
 BINNED_COLUMNS = ("theta_deg", "v_avg_mps", "v_min_mps", "v_max_mps", "n")
@@ -85,15 +70,17 @@ class SamplingSettings:
     #: Angular bin width [deg] (the paper's 5 deg increments).
     bin_width_deg: float = BIN_WIDTH_DEG
     #: Spacing of the envelope's x stations [m].
-    x_station_m: float = 0.025
+    x_station_m: float = _GRID.station_spacing_m
     #: Particles within this distance of a station's grid line are read there [m].
-    station_halfwidth_m: float = 0.005
+    station_halfwidth_m: float = _GRID.station_halfwidth_m
     #: Resolution the envelope's z limits are read to [m].
-    z_grid_m: float = 0.010
+    z_grid_m: float = _GRID.reading_resolution_m
     #: Photographs (random steady frames) looked at per station.
-    n_photos: int = 3
+    n_photos: int = _GRID.photographs
     #: Stations with fewer particles on their photographs are dropped.
-    min_per_station: int = 5
+    min_per_station: int = _GRID.min_per_station
+    #: What the envelope is read at: the particles' outline (``edge``) or their centres.
+    reads: str = _GRID.reads
 
     def __post_init__(self) -> None:
         if self.n_per_bin < 1 or self.min_per_bin < 1:
@@ -106,6 +93,17 @@ class SamplingSettings:
         if self.n_photos < 1 or self.min_per_station < 1:
             raise ValueError("n_photos and min_per_station must be at least 1")
 
+    def tracked(self) -> TrackedParticles:
+        """The velocity sampling as the recording method it is (what ``# method:`` lines carry)."""
+        return TrackedParticles(kind="tracked_particles", count_per_bin=self.n_per_bin, min_per_bin=self.min_per_bin,
+                                bin_width_deg=self.bin_width_deg, tracking_noise_mps=self.speed_noise_mps)
+
+    def grid(self) -> GridEnvelope:
+        """The envelope reading as the recording method it is."""
+        return GridEnvelope(kind="grid_envelope", station_spacing_m=self.x_station_m,
+                            station_halfwidth_m=self.station_halfwidth_m, photographs=self.n_photos,
+                            reading_resolution_m=self.z_grid_m, reads=self.reads, min_per_station=self.min_per_station)
+
     def describe(self) -> list[str]:
         """The method in words, for the comment lines of the recordings files."""
         return [
@@ -114,7 +112,7 @@ class SamplingSettings:
             f"tracking noise: {self.speed_noise_mps:.3g} m/s per velocity component (Gaussian)",
             f"envelope: stations every {1000 * self.x_station_m:g} mm, particles within "
             f"{1000 * self.station_halfwidth_m:g} mm of the grid line on {self.n_photos} photographs, "
-            f"lowest and highest read to {1000 * self.z_grid_m:g} mm",
+            f"lowest and highest ({'outline' if self.reads == 'edge' else 'centre'}) read to {1000 * self.z_grid_m:g} mm",
         ]
 
 
@@ -137,31 +135,13 @@ class SyntheticRecordings:
         return out + [z for z in ("hood", "spoon") if z in self.tables]
 
 
-def read_speed(speed_mps: np.ndarray, noise_mps: float, rng: np.random.Generator) -> np.ndarray:
-    r"""Speeds as a tracker reads them: the length of the velocity plus isotropic noise.
-
-    Parameters
-    ----------
-    speed_mps : true speeds in the camera plane [m/s]
-    noise_mps : standard deviation of the error of each velocity component [m/s]
-    rng : source of the noise
-
-    Returns
-    -------
-    :math:`\sqrt{(v + e_1)^2 + e_2^2}` with :math:`e_i \sim N(0, \sigma)` [m/s]; the
-    direction of the true velocity does not matter because the noise is isotropic.
-    """
-    v = np.asarray(speed_mps, dtype=float)
-    if noise_mps == 0 or v.size == 0:
-        return v.copy()
-    e = rng.standard_normal((2, v.size)) * noise_mps
-    return np.hypot(v + e[0], e[1])
-
-
 def sample_zone(zone: str, samples: pd.DataFrame, theta_range_deg: tuple[float, float],
                 rng: np.random.Generator, settings: SamplingSettings = SamplingSettings(),
                 source: str = "") -> tuple[VelocityTable, pd.DataFrame]:
     """Track at most ``n_per_bin`` distinct particles per bin, once each, and bin their readings.
+
+    The ``tracked_particles`` observer of :mod:`chutecli.analysis.observe` (the code
+    ``compare`` and ``diagnose`` read the simulation with).
 
     Parameters
     ----------
@@ -177,31 +157,15 @@ def sample_zone(zone: str, samples: pd.DataFrame, theta_range_deg: tuple[float, 
     table : the bins with at least ``min_per_bin`` particles, flow order, v_std NaN
     readings : one row per reading: id, t_s, theta_deg, speed_mps (true), speed_read_mps
     """
-    w = settings.bin_width_deg
-    lo, hi = sorted(theta_range_deg)
-    s = samples[["id", "t_s", "theta_deg", "speed_mps"]]
-    s = s[np.isfinite(s["theta_deg"].to_numpy()) & np.isfinite(s["speed_mps"].to_numpy())]
-    b = np.floor(s["theta_deg"].to_numpy() / w + 0.5).astype(int)
-    keep = (b * w >= lo - 1e-9) & (b * w <= hi + 1e-9)
-    s = s[keep].assign(bin=b[keep])
-    # One random permutation does both draws: the first row of each (bin, id) in the
-    # shuffled order is a random frame of that particle in that bin, and the first
-    # n_per_bin distinct ids of a bin in that order are a random subset of its particles.
-    s = s.iloc[rng.permutation(len(s))]
-    s = s.drop_duplicates(["bin", "id"]).groupby("bin", sort=False).head(settings.n_per_bin)
-    counts = s.groupby("bin")["id"].transform("size").to_numpy() if len(s) else np.array([], dtype=int)
-    s = s[counts >= settings.min_per_bin].sort_values(["bin", "id"], kind="stable")
-    # Noise drawn in (bin, id) order, so a reading depends on the seed and the choice only.
-    s = s.assign(speed_read_mps=read_speed(s["speed_mps"].to_numpy(), settings.speed_noise_mps, rng))
-    t = bin_speeds(zone, s["theta_deg"].to_numpy(), s["speed_read_mps"].to_numpy(), bin_width_deg=w,
-                   theta_range_deg=(lo, hi), source=source)
-    table = VelocityTable(zone, t.theta_deg, t.v_avg_mps, t.v_min_mps, t.v_max_mps, None, t.n, source=source)
-    return table, s.drop(columns="bin").reset_index(drop=True)
+    return OBSERVERS["tracked_particles"].record_dem(settings.tracked(), zone, samples, theta_range_deg, rng, source)
 
 
 def read_envelope(free_points: pd.DataFrame, rng: np.random.Generator,
-                  settings: SamplingSettings = SamplingSettings(), source: str = "") -> Optional[Envelope]:
+                  settings: SamplingSettings = SamplingSettings(), source: str = "",
+                  radius_m: float = 0.0) -> Optional[Envelope]:
     """The free stream's lower and upper limit read off a grid at x stations.
+
+    The ``grid_envelope`` observer of :mod:`chutecli.analysis.observe`.
 
     Parameters
     ----------
@@ -209,34 +173,15 @@ def read_envelope(free_points: pd.DataFrame, rng: np.random.Generator,
         (``DemResult.free_points``)
     rng : source of the choice of photographs
     settings : the stations, the grid and the photographs (:class:`SamplingSettings`)
+    radius_m : particle radius [m]: an ``edge`` reading sees a particle's outline, a
+        radius beyond its centre (0: the centres)
 
     Returns
     -------
     The envelope at the stations that had at least ``min_per_station`` particles on their
     photographs, z rounded to the nearest ``z_grid_m`` [m]; None when none had.
     """
-    if free_points is None or len(free_points) == 0:
-        return None
-    x = free_points["x_m"].to_numpy(float)
-    z = free_points["z_m"].to_numpy(float)
-    t = free_points["t_s"].to_numpy(float)
-    step, half, grid = settings.x_station_m, settings.station_halfwidth_m, settings.z_grid_m
-    k = np.floor(x / step + 0.5).astype(int)
-    near = np.abs(x - k * step) <= half
-    xs, lo, hi = [], [], []
-    for station in np.unique(k[near]):
-        here = near & (k == station)
-        frames = np.unique(t[here])
-        photos = rng.choice(frames, size=min(settings.n_photos, frames.size), replace=False)
-        seen = here & np.isin(t, photos)
-        if np.count_nonzero(seen) < settings.min_per_station:
-            continue
-        xs.append(station * step)
-        lo.append(np.round(z[seen].min() / grid) * grid)
-        hi.append(np.round(z[seen].max() / grid) * grid)
-    if not xs:
-        return None
-    return Envelope(np.array(xs), np.array(lo), np.array(hi), source=source)
+    return OBSERVERS["grid_envelope"].record_dem(settings.grid(), free_points, radius_m, rng, source)
 
 
 def synthesize(result, rng: np.random.Generator, settings: SamplingSettings = SamplingSettings()) -> SyntheticRecordings:
@@ -260,7 +205,8 @@ def synthesize(result, rng: np.random.Generator, settings: SamplingSettings = Sa
                                   rng, settings, source=source)
         if table.theta_deg.size:
             tables[zone], readings[zone] = table, read
-    envelope = read_envelope(result.free_points, rng, settings, source=source)
+    envelope = read_envelope(result.free_points, rng, settings, source=source,
+                             radius_m=particle_radius_m(result.manifest))
     return SyntheticRecordings(tables, envelope, settings, readings)
 
 
@@ -283,13 +229,22 @@ def write_recordings(rec: SyntheticRecordings, folder: str | Path, header: list[
         env = rec.envelope
         rows = "".join(f"{x:.3f},{lo:.3f},{hi:.3f}\n" for x, lo, hi in zip(env.x_m, env.z_lower_m, env.z_upper_m))
         out["trajectory"] = folder / "trajectory.csv"
-        write_text(out["trajectory"], comments + ",".join(ENVELOPE_COLUMNS) + "\n" + rows)
+        write_text(out["trajectory"], comments + method_line(rec.settings.grid()) + ",".join(ENVELOPE_COLUMNS) + "\n" + rows)
     for zone, t in rec.tables.items():
         rows = "".join(f"{th:g},{a:.3f},{lo:.3f},{hi:.3f},{int(n)}\n"
                        for th, a, lo, hi, n in zip(t.theta_deg, t.v_avg_mps, t.v_min_mps, t.v_max_mps, t.n))
         out[zone] = folder / f"{zone}.csv"
-        write_text(out[zone], comments + ",".join(BINNED_COLUMNS) + "\n" + rows)
+        write_text(out[zone], comments + method_line(rec.settings.tracked()) + ",".join(BINNED_COLUMNS) + "\n" + rows)
     return out
+
+
+def method_line(method) -> str:
+    """The ``# method: {...}`` header line a recordings file states its method with
+    (:func:`chutecli.spec.recordings.header_method` reads it back)."""
+    import yaml
+
+    text = yaml.safe_dump(method.model_dump(exclude_none=True), default_flow_style=True, sort_keys=False, width=10**6)
+    return f"# method: {text.strip()}\n"
 
 
 def settings_record(settings: SamplingSettings) -> dict:

@@ -47,6 +47,11 @@ SPEED_FLOOR_SHARE = 0.02
 #: A trajectory envelope read off a grid behind the stream: half a 10 mm grid cell
 #: plus the stream edge's own flutter.
 ENVELOPE_FLOOR_M = 0.01
+#: The envelope's width (upper minus lower limit) between set-ups that differ only in how
+#: the stream is fed (insertion, feed length): measured on the smoke-scale nulls of
+#: docs/observation-model.md.  Width is not a shift: this keeps a feed difference from
+#: reading as missing physics.
+ENVELOPE_WIDTH_FLOOR_M = 0.04
 #: DEM bins count one particle in several consecutive frames (a 5 deg bin on a 0.66 m
 #: hood is ~2.3 dump intervals long at 2.5 m/s and 10 ms): samples are not independent.
 DEM_SAMPLES_PER_PARTICLE = 3.0

@@ -21,7 +21,8 @@ from chutecli.analysis.diagnosis import Diagnosis, standardised  # noqa: E402
 from chutecli.report.html import Plot, _png  # noqa: E402
 from chutecli.report.outputs import write_csv, write_json  # noqa: E402
 
-_LABEL = {"speed": "speed [m/s]", "z_lower": "lower limit z [m]", "z_upper": "upper limit z [m]"}
+_LABEL = {"speed": "speed [m/s]", "z_lower": "lower limit z [m]", "z_upper": "upper limit z [m]",
+          "z_centre": "centre line z [m]", "z_width": "width [m]"}
 
 
 def _fitted(d: Diagnosis):

@@ -111,10 +111,17 @@ def test_profile_errors_is_the_comparison_code_and_gives_the_papers_8_8_percent(
     full = velocity_metrics(align_velocity(flow.hood.theta_deg, flow.hood.v_mps, table), "hood")
     assert profile_errors(flow.hood, table) == {k: full[k] for k in PROFILE_ERROR_KEYS}
     assert full["exit_error_pct"] == pytest.approx(8.8, abs=0.15)
+    # the report reads Roberts as Table 2 was taken (tracked particles: |v + e| is 0.1 % above v)
+    observed = profile_errors(flow.hood, table, recs[0].method)
+    assert recs[0].method.kind == "tracked_particles"
+    assert 0 < observed["exit_error_pct"] - full["exit_error_pct"] < 0.2
     op = compare_operating_point(1, case, recs, [0.303, 0.551])
     rows = {r["method"]: r for r in op.comparison.rows}
-    assert rows["Roberts, μE = 0.303"]["exit_error_pct"] == pytest.approx(full["exit_error_pct"], rel=1e-12)
-    assert abs(rows["Roberts, μE = 0.551"]["exit_error_pct"]) < 0.1  # the paper's fitted value
+    assert rows["Roberts, μE = 0.303"]["exit_error_pct"] == pytest.approx(observed["exit_error_pct"], rel=1e-12)
+    # the paper fitted μE = 0.551 on its model's own line; read as tracked it is 0.1 % higher
+    raw_551 = profile_errors(predict_flow(with_equivalent_friction(case, 0.551), recordings=recs).hood, table)
+    assert abs(raw_551["exit_error_pct"]) < 0.1
+    assert 0 < rows["Roberts, μE = 0.551"]["exit_error_pct"] - raw_551["exit_error_pct"] < 0.2
     assert rows["Roberts, μE by eq. 1 (case)"]["spread_source"] == "range/4"
 
 
