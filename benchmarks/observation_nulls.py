@@ -4,12 +4,13 @@
 
 Needs the DEM runs of ``cases/observe/*.yaml`` in ``--runs`` (one LIGGGHTS process each)::
 
-    for v in smoke_trajectory smoke_trajectory_seed2 smoke_trajectory_drop smoke_trajectory_droplong \\
-             smoke_trajectory_longfeed smoke_trajectory_slip092; do
+    for v in smoke_trajectory_longfeed smoke_trajectory_longfeed_seed2 smoke_trajectory_droplong \\
+             smoke_trajectory_feed15 smoke_trajectory smoke_trajectory_drop smoke_trajectory_longfeed_slip092; do
       chute dem run cases/observe/$v.yaml --out out/observe/$v --np 1
     done
 
-``smoke_trajectory`` is the baseline (chute's belt insertion, 0.3 m of feed belt).  Every other
+``smoke_trajectory_longfeed`` is the baseline (chute's belt insertion, 0.9 m of feed belt: the
+burden has settled before the pulley).  Every other
 run is a *truth*: it is recorded the way the rig records its trajectory (``grid_envelope``,
 :mod:`chutecli.analysis.observe`, via :func:`chutecli.analysis.synth.synthesize`, sampling seeds
 1..``--seeds``), the recordings are handed to ``chute diagnose`` with the baseline as its DEM
@@ -36,14 +37,15 @@ from scipy import stats
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-BASELINE = "smoke_trajectory"
+BASELINE = "smoke_trajectory_longfeed"
 #: truth run -> (what differs from the baseline, expected: "null" or "shift")
 TRUTHS = {
-    "smoke_trajectory_seed2": ("another insertion seed", "null"),
-    "smoke_trajectory_droplong": ("dropped onto the belt, 0.9 m feed", "null"),
-    "smoke_trajectory_longfeed": ("belt insertion, 0.9 m feed", "null"),
-    "smoke_trajectory_drop": ("dropped onto the belt 0.2 m before the pulley (still bouncing)", "shift"),
-    "smoke_trajectory_slip092": ("belt slip 0.92", "shift"),
+    "smoke_trajectory_longfeed_seed2": ("another insertion seed", "null"),
+    "smoke_trajectory_droplong": ("dropped onto the belt instead of inserted on it", "null"),
+    "smoke_trajectory_feed15": ("a 1.5 m feed belt instead of 0.9 m", "null"),
+    "smoke_trajectory": ("a 0.3 m feed belt: the inserted burden has not settled at the pulley", "shift?"),
+    "smoke_trajectory_drop": ("dropped onto a 0.3 m feed belt: still bouncing at the pulley", "shift"),
+    "smoke_trajectory_longfeed_slip092": ("belt slip 0.92", "shift"),
 }
 
 
@@ -77,6 +79,7 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
 
     base_case = load_case(ROOT / "cases" / "observe" / f"{BASELINE}.yaml")
+    work = args.work
     baseline = read_dem_results(args.runs / BASELINE)
     rows = []
     for truth, (what, expected) in TRUTHS.items():

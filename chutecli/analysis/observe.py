@@ -270,7 +270,18 @@ class _Stations:
     count: list
 
 
+def _trimmed_extremes(z: np.ndarray, gap_m: float) -> tuple[float, float]:
+    """Lowest and highest of sorted centres z after dropping outermost strays (gap > gap_m)."""
+    lo, hi = 0, z.size - 1
+    while lo < hi and z[lo + 1] - z[lo] > gap_m:
+        lo += 1
+    while hi > lo and z[hi] - z[hi - 1] > gap_m:
+        hi -= 1
+    return float(z[lo]), float(z[hi])
+
+
 def _stations(free_points: pd.DataFrame, method: GridEnvelope, radius_m: float) -> _Stations:
+    """Per station and photograph (frame): the lowest and highest particle read, and the count."""
     x = free_points["x_m"].to_numpy(float)
     z = free_points["z_m"].to_numpy(float)
     t = free_points["t_s"].to_numpy(float)
@@ -278,15 +289,25 @@ def _stations(free_points: pd.DataFrame, method: GridEnvelope, radius_m: float) 
     k = np.floor(x / step + 0.5).astype(int)
     near = np.abs(x - k * step) <= half
     r = radius_m if method.reads == "edge" else 0.0
-    frame = pd.DataFrame({"k": k[near], "t": t[near], "lo": z[near] - r, "hi": z[near] + r})
-    g = frame.groupby(["k", "t"], sort=True).agg(lo=("lo", "min"), hi=("hi", "max"), n=("lo", "size")).reset_index()
+    k, t, z = k[near], t[near], z[near]
+    order = np.lexsort((z, t, k))
+    k, t, z = k[order], t[order], z[order]
+    starts = np.flatnonzero(np.r_[True, (k[1:] != k[:-1]) | (t[1:] != t[:-1])])
+    ends = np.r_[starts[1:], k.size]
+    gap = method.stray_gap
     xs, low, high, count = [], [], [], []
-    for station, s in g.groupby("k", sort=True):
-        xs.append(station * step)
-        low.append(s["lo"].to_numpy())
-        high.append(s["hi"].to_numpy())
-        count.append(s["n"].to_numpy())
-    return _Stations(np.array(xs, dtype=float), low, high, count)
+    for s, e in zip(starts, ends):
+        if not xs or k[s] * step != xs[-1]:
+            xs.append(k[s] * step)
+            low.append([])
+            high.append([])
+            count.append([])
+        lo, hi = _trimmed_extremes(z[s:e], gap)
+        low[-1].append(lo - r)
+        high[-1].append(hi + r)
+        count[-1].append(e - s)
+    return _Stations(np.array(xs, dtype=float), [np.array(a) for a in low], [np.array(a) for a in high],
+                     [np.array(a) for a in count])
 
 
 def _read_stations(st: _Stations, method: GridEnvelope, draws: int, rng: np.random.Generator):

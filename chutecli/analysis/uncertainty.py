@@ -48,10 +48,11 @@ SPEED_FLOOR_SHARE = 0.02
 #: plus the stream edge's own flutter.
 ENVELOPE_FLOOR_M = 0.01
 #: The envelope's width (upper minus lower limit) between set-ups that differ only in how
-#: the stream is fed (insertion, feed length): measured on the smoke-scale nulls of
-#: docs/observation-model.md.  Width is not a shift: this keeps a feed difference from
-#: reading as missing physics.
-ENVELOPE_WIDTH_FLOOR_M = 0.04
+#: the stream is fed: 59 mm between a stream dropped onto the belt and one inserted on it
+#: (smoke-scale hoodless runs, 10 mm spheres, docs/observation-model.md; feed belts of 0.9 and
+#: 1.5 m differ by 7 mm).  Width is not a shift: this keeps a feed difference from reading
+#: as missing physics.  A smoke-scale measurement: a rig's own value is not known.
+ENVELOPE_WIDTH_FLOOR_M = 0.06
 #: DEM bins count one particle in several consecutive frames (a 5 deg bin on a 0.66 m
 #: hood is ~2.3 dump intervals long at 2.5 m/s and 10 ms): samples are not independent.
 DEM_SAMPLES_PER_PARTICLE = 3.0

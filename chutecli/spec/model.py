@@ -389,15 +389,15 @@ class TrackedParticles(_Section):
     #: diameter of it), where the paper's Matlab analysis of DEM read its velocities (section 5.3).
     layer: Literal["liner"] = "liner"
     #: Most distinct particles tracked per bin, each read once.
-    count_per_bin: Annotated[int, Field(strict=True, ge=1, le=1_000_000_000, description="[1, 1_000_000_000]: particles tracked per bin")] = 14
+    count_per_bin: Annotated[int, Field(strict=True, ge=1, le=1000000000, description="[1, 1000000000]: particles tracked per bin")] = 14
     #: Fewer distinct particles than this in a bin and nothing is reported there.
-    min_per_bin: Annotated[int, Field(strict=True, ge=1, le=1_000_000_000, description="[1, 1_000_000_000]: particles per bin")] = 5
+    min_per_bin: Annotated[int, Field(strict=True, ge=1, le=1000000000, description="[1, 1000000000]: particles per bin")] = 5
     #: Angular bin width [deg] (section 5.1: "five degree increments").
     bin_width_deg: bounded(0.1, 30, "angular bin width [deg]") = 5.0
     #: Camera frame rate [1/s] (section 5.1: 1000 frames per second).
     frame_rate_hz: bounded(1, 1e7, "camera frame rates [1/s]") = 1000.0
     #: Frames between the two positions a speed is read from.
-    frames_apart: Annotated[int, Field(strict=True, ge=1, le=100_000, description="[1, 100_000]: frames between the two positions of a speed")] = 5
+    frames_apart: Annotated[int, Field(strict=True, ge=1, le=100000, description="[1, 100000]: frames between the two positions of a speed")] = 5
     #: Error of a hand-clicked particle centre, per coordinate [m].
     position_error_m: bounded(0, 0.1, "a clicked position's error [m]") = 0.5e-3
     #: Tracking noise per velocity component [m/s]; default from the three keys above.
@@ -418,7 +418,8 @@ class GridEnvelope(_Section):
     the hoodless stream, still photographs of small regions.  The number of photographs per
     station, the stations' spacing and the reading resolution are chute's estimates (the
     paper gives none): 3 photographs, a station every quarter grid square (25 mm), limits
-    read by eye to a tenth of a square (10 mm), at the particles' visible outline (``edge``).
+    read by eye to a tenth of a square (10 mm), at the particles' visible outline (``edge``),
+    lone particles more than half a square away from the stream not taken for its edge.
     """
 
     kind: Literal["grid_envelope"]
@@ -429,14 +430,23 @@ class GridEnvelope(_Section):
     #: Particles within this distance of a station's line are read there [m].
     station_halfwidth_m: bounded(1e-4, 1, "half width of a station's strip [m]") = 0.005
     #: Photographs looked at per station.
-    photographs: Annotated[int, Field(strict=True, ge=1, le=100_000, description="[1, 100_000]: photographs per station")] = 3
+    photographs: Annotated[int, Field(strict=True, ge=1, le=100000, description="[1, 100000]: photographs per station")] = 3
     #: Resolution the limits are read to [m].
     reading_resolution_m: bounded(1e-6, 1, "reading resolution [m]") = 0.010
     #: What is read: ``edge`` - the particles' outline (lowest bottom, highest top), as a
     #: photograph shows it; ``centre`` - the particles' centres.
     reads: Literal["edge", "centre"] = "edge"
     #: Stations with fewer particles on their photographs are dropped.
-    min_per_station: Annotated[int, Field(strict=True, ge=1, le=1_000_000, description="[1, 1_000_000]: particles per station")] = 5
+    min_per_station: Annotated[int, Field(strict=True, ge=1, le=1000000, description="[1, 1000000]: particles per station")] = 5
+    #: An outermost particle further than this from the next one inwards (centre to centre)
+    #: is a stray, not the stream's edge, and is not read [m]; default half a grid square
+    #: (what a reader judges "apart from the stream" by against the grid).
+    stray_gap_m: Optional[bounded(1e-4, 10, "a gap between particles [m]")] = None
+
+    @property
+    def stray_gap(self) -> float:
+        """The stray gap in force [m]."""
+        return float(self.stray_gap_m) if self.stray_gap_m is not None else 0.5 * self.grid_spacing_m
 
 
 class RawTracks(_Section):

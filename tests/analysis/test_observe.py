@@ -1,0 +1,226 @@
+"""The observation models (chutecli.analysis.observe) against a second, independent reader.
+
+The readers below are written from the method's description (docs/observation-model.md) in plain
+Python (the ``random`` module, dicts and loops), sharing no code with chute's observers.  Both read
+real LIGGGHTS output: the liner-layer samples of the recorded smoke run (tests/data/smoke_run) and
+the free-stream points of a recorded hoodless run (tests/data/observe_run).  Each reader draws many
+readings; their means must agree within the readings' stated scatter, and chute's stated scatter
+must be the scatter the independent reader sees.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import random
+import statistics
+
+import numpy as np
+import pandas as pd
+import pytest
+from scipy import stats
+
+from chutecli.analysis.dem_reduce import reduce_run
+from chutecli.analysis.observe import (
+    OBSERVERS,
+    default_method,
+    expected_tracked_speed,
+    grid_reading_of_stream,
+    observe_speed_stream,
+)
+from tests.analysis.test_synth import recorded_run_dir
+from tests.conftest import ROOT
+
+OBSERVE_RUN = ROOT / "tests" / "data" / "observe_run"
+#: Readings each reader draws (tracked particles: more, because a bin's mean takes only a few
+#: distinct values where the bin holds barely more particles than are tracked - 15 particles,
+#: 14 tracked give 15 subsets - so its sample standard deviation settles slowly).
+DRAWS = 400
+DRAWS_TRACKED = 2000
+#: Means of two readers agree within this many standard errors of their difference
+#: (a 4-sigma band: with ~20 bins or ~35 stations compared, a false failure is ~0.2 % likely).
+K_SIGMA = 4.0
+
+
+@pytest.fixture(scope="module")
+def layer(tmp_path_factory):
+    return reduce_run(recorded_run_dir(tmp_path_factory.mktemp("recorded") / "run"), steady_from_s=0.5)
+
+
+@pytest.fixture(scope="module")
+def free_points():
+    data = np.load(OBSERVE_RUN / "free_points.npz")
+    meta = json.loads((OBSERVE_RUN / "meta.json").read_text())
+    fp = pd.DataFrame({k: data[k].astype(float) if k != "id" else data[k] for k in ("id", "t_s", "x_m", "z_m")})
+    return fp, 0.5 * max(meta["particle_diameters_m"])
+
+
+# ------------------------------------------------------------------ the independent readers
+def independent_tracked_reading(samples: pd.DataFrame, theta_range, method, rnd: random.Random) -> dict[float, float]:
+    """One Table 2 style reading: bin centre -> mean speed of up to N distinct particles, each read once."""
+    lo, hi = sorted(theta_range)
+    w = method.bin_width_deg
+    pools: dict[int, dict[int, list[float]]] = {}
+    for pid, th, v in zip(samples.id.tolist(), samples.theta_deg.tolist(), samples.speed_mps.tolist()):
+        b = math.floor(th / w + 0.5)
+        pools.setdefault(b, {}).setdefault(pid, []).append(v)
+    sigma = math.sqrt(2) * method.position_error_m * method.frame_rate_hz / method.frames_apart
+    out = {}
+    for b, particles in pools.items():
+        if not (lo - 1e-9 <= b * w <= hi + 1e-9) or len(particles) < method.min_per_bin:
+            continue
+        chosen = rnd.sample(sorted(particles), min(method.count_per_bin, len(particles)))
+        reads = []
+        for pid in chosen:
+            v = rnd.choice(particles[pid])
+            reads.append(math.hypot(v + rnd.gauss(0, sigma), rnd.gauss(0, sigma)))
+        out[b * w] = statistics.fmean(reads)
+    return out
+
+
+def independent_photos(fp: pd.DataFrame, method) -> dict[int, dict[float, list[float]]]:
+    """Station index -> frame time -> z of the particle centres within the station's strip."""
+    step, half = method.station_spacing_m, method.station_halfwidth_m
+    photos_at: dict[int, dict[float, list[float]]] = {}
+    for x, z, t in zip(fp.x_m.tolist(), fp.z_m.tolist(), fp.t_s.tolist()):
+        k = math.floor(x / step + 0.5)
+        if abs(x - k * step) <= half:
+            photos_at.setdefault(k, {}).setdefault(t, []).append(z)
+    return photos_at
+
+
+def independent_grid_reading(photos_at, radius: float, method, rnd: random.Random) -> dict[float, tuple[float, float]]:
+    """One envelope read off the grid: station x -> (lower, upper)."""
+    gap, res = 0.5 * method.grid_spacing_m, method.reading_resolution_m
+    out = {}
+    for k, frames in photos_at.items():
+        photos = rnd.sample(sorted(frames), min(method.photographs, len(frames)))
+        lows, highs, seen = [], [], 0
+        for t in photos:
+            z = sorted(frames[t])
+            seen += len(z)
+            while len(z) > 1 and z[1] - z[0] > gap:  # a lone particle below the stream is not its edge
+                z.pop(0)
+            while len(z) > 1 and z[-1] - z[-2] > gap:
+                z.pop()
+            lows.append(z[0] - radius)
+            highs.append(z[-1] + radius)
+        if seen >= method.min_per_station:
+            out[k * method.station_spacing_m] = (round(min(lows) / res) * res, round(max(highs) / res) * res)
+    return out
+
+
+def _draws(reader, n):
+    rows = [reader() for _ in range(n)]
+    keys = sorted(set().union(*rows))
+    return {k: [r[k] for r in rows if k in r] for k in keys}
+
+
+# ------------------------------------------------------------------ tests
+def test_tracked_particles_agree_with_an_independent_reader(layer):
+    """Per bin, chute's expected Table 2 mean and its stated scatter against 2000 independent readings."""
+    method = default_method("tracked_particles")
+    rnd = random.Random(7)
+    compared = 0
+    for zone in ("hood", "spoon"):
+        arc = layer.manifest["arcs"][zone]
+        rng_range = (arc["theta_start_deg"], arc["theta_end_deg"])
+        samples = layer.layer_samples[zone]
+        chute = OBSERVERS["tracked_particles"].observe_dem(method, zone, samples, rng_range, np.random.default_rng(3), DRAWS_TRACKED)
+        other = _draws(lambda: independent_tracked_reading(samples, rng_range, method, rnd), DRAWS_TRACKED)
+        got = chute.frame.set_index("position")
+        assert sorted(got.index) == sorted(other), zone  # the same bins are read
+        for theta, reads in other.items():
+            mean_c, sd_c = got.loc[theta, "expected"], got.loc[theta, "scatter"]
+            sd_i = statistics.stdev(reads)
+            se = math.sqrt(sd_c**2 / DRAWS_TRACKED + sd_i**2 / len(reads))
+            assert abs(mean_c - statistics.fmean(reads)) < K_SIGMA * se, (zone, theta)
+            # the stated scatter of one reading is the scatter the other reader sees: a sample standard
+            # deviation of n draws has the standard error sd sqrt((kurtosis - 1) / 4n) (delta method; the
+            # readings are far from normal where a bin holds barely more particles than are tracked:
+            # 15 particles, 14 tracked give 15 possible subsets)
+            se_sd = sd_i * math.sqrt((stats.kurtosis(reads, fisher=False) - 1) / (4 * len(reads)))
+            assert abs(sd_c - sd_i) < K_SIGMA * math.sqrt(2) * se_sd, (zone, theta)
+            compared += 1
+    assert compared >= 15
+
+
+def test_tracked_expectation_is_the_particle_mean_plus_the_rice_bias(layer):
+    """Where a bin holds no more particles than are tracked, every one is read: the expected reading
+    is then exactly the mean over *particles* of their frame-mean speed, plus the noise's Rice bias -
+    not the frame-weighted mean of dem_velocity.csv."""
+    method = default_method("tracked_particles").model_copy(update={"count_per_bin": 10**6, "min_per_bin": 1})
+    arc = layer.manifest["arcs"]["hood"]
+    samples = layer.layer_samples["hood"]
+    chute = OBSERVERS["tracked_particles"].observe_dem(method, "hood", samples, (arc["theta_start_deg"], arc["theta_end_deg"]),
+                                                       np.random.default_rng(5), 2000)
+    b = np.floor(samples.theta_deg / 5 + 0.5) * 5
+    noise = method.speed_noise_mps
+    for theta, row in chute.frame.set_index("position").iterrows():
+        per_particle = samples[b == theta].groupby("id").speed_mps.mean()
+        # each particle's reading is |v + e| of one of its frames: average the Rice mean over them
+        exact = samples[b == theta].groupby("id").speed_mps.apply(lambda v: expected_tracked_speed(v.to_numpy(), noise).mean()).mean()
+        assert row.expected == pytest.approx(exact, abs=4 * row.scatter / math.sqrt(2000))
+        assert exact - per_particle.mean() == pytest.approx(noise**2 / (2 * per_particle.mean()), rel=0.2)
+
+
+def test_grid_envelope_agrees_with_an_independent_reader(free_points):
+    """Per station and quantity (lower, upper, centre, width), chute's expected reading against 400
+    independent readings of the recorded hoodless run."""
+    fp, radius = free_points
+    method = default_method("grid_envelope")
+    chute = OBSERVERS["grid_envelope"].observe_dem(method, fp, radius, np.random.default_rng(11), DRAWS)
+    rnd = random.Random(13)
+    photos = independent_photos(fp, method)
+    other = _draws(lambda: independent_grid_reading(photos, radius, method, rnd), DRAWS)
+    compared = 0
+    for x, reads in other.items():
+        if len(reads) < DRAWS / 2:  # chute keeps stations read in at least half the draws
+            continue
+        lo = [r[0] for r in reads]
+        hi = [r[1] for r in reads]
+        for quantity, values in (("z_lower", lo), ("z_upper", hi), ("z_centre", [(a + b) / 2 for a, b in reads]),
+                                 ("z_width", [b - a for a, b in reads])):
+            mean_c, sd_c, _ = (float(v[0]) for v in chute.at(quantity, [x]))
+            sd_i = statistics.stdev(values)
+            se = math.sqrt(sd_c**2 / DRAWS + sd_i**2 / len(values)) + 1e-12
+            assert abs(mean_c - statistics.fmean(values)) < K_SIGMA * se, (x, quantity)
+            compared += 1
+    assert compared >= 4 * 25
+
+
+def test_the_edge_reading_is_a_radius_outside_the_centre_reading(free_points):
+    fp, radius = free_points
+    edge = default_method("grid_envelope")
+    centre = edge.model_copy(update={"reads": "centre", "reading_resolution_m": 1e-6})
+    edge = edge.model_copy(update={"reading_resolution_m": 1e-6})
+    a = OBSERVERS["grid_envelope"].observe_dem(edge, fp, radius, np.random.default_rng(1), 50)
+    b = OBSERVERS["grid_envelope"].observe_dem(centre, fp, radius, np.random.default_rng(1), 50)
+    x, width_edge = a.profile("z_width")
+    assert np.allclose(width_edge - b.at("z_width", x)[0], 2 * radius, atol=1e-5)
+    assert np.allclose(a.profile("z_centre")[1], b.at("z_centre", x)[0], atol=1e-5)
+
+
+def test_analytic_grid_reading_of_a_stream():
+    """A stream between two lines, read off the grid: limits pulled inwards by depth/(K+1) (the
+    extremes of K particles spread evenly across the depth), centre unmoved, width shrunk."""
+    method = default_method("grid_envelope")
+    x = np.array([0.1, 0.2])
+    out = grid_reading_of_stream(x, np.array([0.0, -0.1]), np.array([0.05, -0.05]), 0.005, 4.0, method)
+    k = 3 * 4.0
+    depth = 0.05 - 2 * 0.005
+    assert out["z_lower"][0] == pytest.approx(np.array([0.0, -0.1]) + depth / (k + 1))
+    assert out["z_centre"][0] == pytest.approx([0.025, -0.075])
+    assert out["z_width"][0] == pytest.approx(0.05 - 2 * depth / (k + 1))
+    # the rig's real feed (hundreds of pellets per photograph): only the rounding is left
+    many = grid_reading_of_stream(x, np.array([0.0, -0.1]), np.array([0.05, -0.05]), 0.002325, 1e4, method)
+    assert many["z_lower"][1] == pytest.approx(0.01 / math.sqrt(12), rel=1e-3)
+
+
+def test_analytic_tracked_reading_of_a_stream_is_the_rice_mean():
+    method = default_method("tracked_particles")
+    got = observe_speed_stream(method, "hood", [45.0, 0.0], [2.2, 3.0])
+    rnd = np.random.default_rng(0)
+    e = rnd.standard_normal((2, 200_000)) * method.speed_noise_mps
+    for v, expected in zip((2.2, 3.0), got.frame.expected):
+        assert expected == pytest.approx(np.hypot(v + e[0], e[1]).mean(), abs=4 * method.speed_noise_mps / math.sqrt(200_000))
