@@ -55,4 +55,14 @@ chute_flow:
   # Table 2 gives theta_0 = 55 deg at 28 t/h but no entry speed; the entry is computed
   # from the trajectory (the paper ran Roberts only at 5 t/h).
 recordings:
-  - {zone: hood, file: recordings/uow_hood_2mps_28tph.csv, label: "Table 2, 28 t/h"}
+  - zone: hood
+    file: recordings/uow_hood_2mps_28tph.csv
+    label: "Table 2, 28 t/h"
+    method:                         # how Table 2 was taken (section 5.1; docs/observation-model.md)
+      kind: tracked_particles       # particles tracked manually (Image Pro Plus) on high-speed video
+      layer: liner                  # the layer next to the Polystone liner (section 5.3: "along the boundary")
+      count_per_bin: 21             # Table 2's N per 5 deg bin runs 11-35 (its median here; the n column is per bin)
+      bin_width_deg: 5              # "at five degree increments"
+      frame_rate_hz: 1000           # Redlake X3 MotionPro at 1000 frames per second
+      frames_apart: 5               # not stated: a speed read over 5 frames (10-15 mm of travel at 2-3 m/s)
+      position_error_m: 0.0005      # not stated: half a pixel of 1280 px over a ~1.3 m field of view

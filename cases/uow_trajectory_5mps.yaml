@@ -30,4 +30,17 @@ feed_conveyor:
   liner: belt
 trajectory:
   z_end_m: -1.3                     # the receiving conveyor's level in the hood case
-# Figure 7 (the measured trajectories) is printed only as a plot: no recordings.
+# Figure 7 (the measured trajectories) is printed only as a plot: no recordings.  Had its values
+# been tabulated, they would be named like this (section 4.1 says how they were taken; the
+# observation model reads every simulation the same way, docs/observation-model.md):
+# recordings:
+#   - zone: trajectory
+#     file: recordings/<the envelope: x_m,z_lower_m,z_upper_m>.csv
+#     label: "Figure 7"
+#     method:
+#       kind: grid_envelope        # hood and spoon removed, the stream photographed against a grid
+#       grid_spacing_m: 0.1        # "a 100mm square grid ... positioned behind the trajectory stream"
+#       photographs: 3             # not stated: "photos of small regions" (a few per region assumed)
+#       station_spacing_m: 0.025   # not stated: read every quarter grid square
+#       reading_resolution_m: 0.01 # not stated: a tenth of a grid square, read by eye
+#       reads: edge                # a photograph shows the pellets' outline

@@ -47,12 +47,17 @@ def layer(tmp_path_factory):
     return reduce_run(recorded_run_dir(tmp_path_factory.mktemp("recorded") / "run"), steady_from_s=0.5)
 
 
-@pytest.fixture(scope="module")
-def free_points():
-    data = np.load(OBSERVE_RUN / "free_points.npz")
-    meta = json.loads((OBSERVE_RUN / "meta.json").read_text())
+def recorded_free_points(run: str) -> tuple[pd.DataFrame, float]:
+    """Free-stream points of a recorded run (tests/data/observe_run/README.md) and the particle radius."""
+    data = np.load(OBSERVE_RUN / f"{run}.npz")
+    meta = json.loads((OBSERVE_RUN / "meta.json").read_text())[run]
     fp = pd.DataFrame({k: data[k].astype(float) if k != "id" else data[k] for k in ("id", "t_s", "x_m", "z_m")})
     return fp, 0.5 * max(meta["particle_diameters_m"])
+
+
+@pytest.fixture(scope="module")
+def free_points():
+    return recorded_free_points("smoke_trajectory_longfeed")
 
 
 # ------------------------------------------------------------------ the independent readers
@@ -224,3 +229,34 @@ def test_analytic_tracked_reading_of_a_stream_is_the_rice_mean():
     e = rnd.standard_normal((2, 200_000)) * method.speed_noise_mps
     for v, expected in zip((2.2, 3.0), got.frame.expected):
         assert expected == pytest.approx(np.hypot(v + e[0], e[1]).mean(), abs=4 * method.speed_noise_mps / math.sqrt(200_000))
+
+
+def test_feed_changes_the_width_slip_shifts_the_centre_line():
+    """Recorded hoodless runs (10 mm spheres), read off the grid as the rig reads: against the baseline
+    (belt insertion, 0.9 m feed), a stream dropped onto the belt and one from a 1.5 m feed keep their
+    centre line within one particle diameter on average (measured -7 and +3 mm), while a belt slip of
+    0.92 lowers it by more than four diameters (measured -52 mm: -20 mm up to x = 0.5 m, -103 mm beyond); the dropped stream's
+    width differs by more than its centre line does.  Means over the stations both read; expected
+    readings from 400 resampled sets of photographs each."""
+    method = default_method("grid_envelope")
+    base_fp, radius = recorded_free_points("smoke_trajectory_longfeed")
+    base = OBSERVERS["grid_envelope"].observe_dem(method, base_fp, radius, np.random.default_rng(1), DRAWS)
+
+    def offset(run, quantity):
+        fp, r = recorded_free_points(run)
+        other = OBSERVERS["grid_envelope"].observe_dem(method, fp, r, np.random.default_rng(2), DRAWS)
+        x, value = other.profile(quantity)
+        diff = value - base.at(quantity, x)[0]
+        return x[np.isfinite(diff)], diff[np.isfinite(diff)]
+
+    d = 2 * radius
+    for null in ("smoke_trajectory_droplong", "smoke_trajectory_feed15"):
+        x, diff = offset(null, "z_centre")
+        assert x.size >= 30 and abs(diff.mean()) < d, null
+    x, slip = offset("smoke_trajectory_longfeed_slip092", "z_centre")
+    assert x.size >= 30 and slip.mean() < -4 * d
+    far = x > 0.5
+    assert slip[far].mean() < 2 * slip[~far].mean()  # a slower launch falls away with x: a shift, not an offset
+    _, drop_width = offset("smoke_trajectory_droplong", "z_width")
+    _, drop_centre = offset("smoke_trajectory_droplong", "z_centre")
+    assert abs(drop_width.mean()) > abs(drop_centre.mean())
