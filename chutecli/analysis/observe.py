@@ -448,10 +448,13 @@ def reduced_run(directory: str | Path):
     return _REDUCED[key]
 
 
-def particle_radius_m(manifest: dict) -> float:
-    """The radius an edge reading adds to a particle centre [m] (the largest: dumps of the
-    free stream carry no radius; the shipped DEM runs are monodisperse)."""
-    return 0.5 * float(max(manifest.get("particle_diameters_m") or [0.0]))
+def particle_radius_m(manifest) -> float:
+    """The radius an edge reading adds to a particle centre [m]: the largest simulated one (the
+    free-stream points carry no radius; the shipped DEM runs are monodisperse).
+
+    ``manifest`` is a run's :class:`~chutecli.dem.manifest.RunManifest`.
+    """
+    return 0.5 * float(max(manifest.particle_diameters_m or [0.0]))
 
 
 def observe_dem_zone(method, zone: str, result, rng: np.random.Generator, draws: int = DRAWS) -> ObservedSimulation:
@@ -460,11 +463,11 @@ def observe_dem_zone(method, zone: str, result, rng: np.random.Generator, draws:
     source = f"{result.directory}, read as {method.kind}"
     if zone == "trajectory":
         return observer.observe_dem(method, result.free_points, particle_radius_m(result.manifest), rng, draws, source)
-    arc = result.manifest.get("arcs", {}).get(zone)
+    arc = result.manifest.arcs.get(zone)
     samples = result.layer_samples.get(zone)
     if arc is None or samples is None:
         return ObservedSimulation(method.kind, zone, _frame([], [], [], [], []), source, [f"the run has no {zone}"])
-    return observer.observe_dem(method, zone, samples, (arc["theta_start_deg"], arc["theta_end_deg"]), rng, draws, source)
+    return observer.observe_dem(method, zone, samples, (arc.theta_start_deg, arc.theta_end_deg), rng, draws, source)
 
 
 def observe_dem_tables(method, zone: str, dem, seed: int = 0) -> tuple[Optional[ObservedSimulation], str]:

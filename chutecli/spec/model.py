@@ -372,6 +372,11 @@ class DEM(_Section):
         return self
 
 
+def counted(hi: int, why: str):
+    """A whole count in [1, hi], with the reason for the bound (as :func:`bounded` for numbers)."""
+    return Annotated[int, Field(strict=True, ge=1, le=hi, description=f"[1, {hi}]: {why}")]
+
+
 class TrackedParticles(_Section):
     """Speeds of particles tracked by hand on high-speed video, a few per angular bin.
 
@@ -389,15 +394,15 @@ class TrackedParticles(_Section):
     #: diameter of it), where the paper's Matlab analysis of DEM read its velocities (section 5.3).
     layer: Literal["liner"] = "liner"
     #: Most distinct particles tracked per bin, each read once.
-    count_per_bin: Annotated[int, Field(strict=True, ge=1, le=1000000000, description="[1, 1000000000]: particles tracked per bin")] = 14
+    count_per_bin: counted(1000000000, "particles tracked per bin") = 14
     #: Fewer distinct particles than this in a bin and nothing is reported there.
-    min_per_bin: Annotated[int, Field(strict=True, ge=1, le=1000000000, description="[1, 1000000000]: particles per bin")] = 5
+    min_per_bin: counted(1000000000, "particles per bin") = 5
     #: Angular bin width [deg] (section 5.1: "five degree increments").
     bin_width_deg: bounded(0.1, 30, "angular bin width [deg]") = 5.0
     #: Camera frame rate [1/s] (section 5.1: 1000 frames per second).
     frame_rate_hz: bounded(1, 1e7, "camera frame rates [1/s]") = 1000.0
     #: Frames between the two positions a speed is read from.
-    frames_apart: Annotated[int, Field(strict=True, ge=1, le=100000, description="[1, 100000]: frames between the two positions of a speed")] = 5
+    frames_apart: counted(100000, "frames between the two positions of a speed") = 5
     #: Error of a hand-clicked particle centre, per coordinate [m].
     position_error_m: bounded(0, 0.1, "a clicked position's error [m]") = 0.5e-3
     #: Tracking noise per velocity component [m/s]; default from the three keys above.
@@ -430,14 +435,14 @@ class GridEnvelope(_Section):
     #: Particles within this distance of a station's line are read there [m].
     station_halfwidth_m: bounded(1e-4, 1, "half width of a station's strip [m]") = 0.005
     #: Photographs looked at per station.
-    photographs: Annotated[int, Field(strict=True, ge=1, le=100000, description="[1, 100000]: photographs per station")] = 3
+    photographs: counted(100000, "photographs per station") = 3
     #: Resolution the limits are read to [m].
     reading_resolution_m: bounded(1e-6, 1, "reading resolution [m]") = 0.010
     #: What is read: ``edge`` - the particles' outline (lowest bottom, highest top), as a
     #: photograph shows it; ``centre`` - the particles' centres.
     reads: Literal["edge", "centre"] = "edge"
     #: Stations with fewer particles on their photographs are dropped.
-    min_per_station: Annotated[int, Field(strict=True, ge=1, le=1000000, description="[1, 1000000]: particles per station")] = 5
+    min_per_station: counted(1000000, "particles per station") = 5
     #: An outermost particle further than this from the next one inwards (centre to centre)
     #: is a stray, not the stream's edge, and is not read [m]; default half a grid square
     #: (what a reader judges "apart from the stream" by against the grid).

@@ -128,8 +128,8 @@ def test_tracked_particles_agree_with_an_independent_reader(layer):
     rnd = random.Random(7)
     compared = 0
     for zone in ("hood", "spoon"):
-        arc = layer.manifest["arcs"][zone]
-        rng_range = (arc["theta_start_deg"], arc["theta_end_deg"])
+        arc = layer.manifest.arcs[zone]
+        rng_range = (arc.theta_start_deg, arc.theta_end_deg)
         samples = layer.layer_samples[zone]
         chute = OBSERVERS["tracked_particles"].observe_dem(method, zone, samples, rng_range, np.random.default_rng(3), DRAWS_TRACKED)
         other = _draws(lambda: independent_tracked_reading(samples, rng_range, method, rnd), DRAWS_TRACKED)
@@ -155,9 +155,9 @@ def test_tracked_expectation_is_the_particle_mean_plus_the_rice_bias(layer):
     is then exactly the mean over *particles* of their frame-mean speed, plus the noise's Rice bias -
     not the frame-weighted mean of dem_velocity.csv."""
     method = default_method("tracked_particles").model_copy(update={"count_per_bin": 10**6, "min_per_bin": 1})
-    arc = layer.manifest["arcs"]["hood"]
+    arc = layer.manifest.arcs["hood"]
     samples = layer.layer_samples["hood"]
-    chute = OBSERVERS["tracked_particles"].observe_dem(method, "hood", samples, (arc["theta_start_deg"], arc["theta_end_deg"]),
+    chute = OBSERVERS["tracked_particles"].observe_dem(method, "hood", samples, (arc.theta_start_deg, arc.theta_end_deg),
                                                        np.random.default_rng(5), 2000)
     b = np.floor(samples.theta_deg / 5 + 0.5) * 5
     noise = method.speed_noise_mps
