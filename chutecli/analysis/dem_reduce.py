@@ -301,6 +301,9 @@ def reduce_run(directory: str | Path, *, steady_from_s: Optional[float] = None,
             # bounces up again.  A thick stream's outer particles never come near the
             # liner, so without this they would pass for free stream on the belt.
             landed = (f["z"] <= receiving_z + lengths.near_m) & ~was_touched
+            if not arcs:
+                # a hoodless run's stream ends where it lands, as a transfer's ends at the hood
+                first_contact_x.append(f["x"][landed])
             touched = np.union1d(touched, ids[landed])
             was_touched |= landed
         if t >= t0:
