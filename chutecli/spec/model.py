@@ -107,6 +107,7 @@ class SizeFraction(_Section):
 class Material(_Section):
     """Bench-test properties of the bulk material (the paper's Table 1)."""
 
+    #: Equivalent-volume diameter of the particles [m]; give it or size_distribution.
     particle_diameter_m: Optional[ParticleDiameter] = None
     #: At most 50 sizes: each becomes two particle templates of the DEM deck.
     size_distribution: Optional[Annotated[list[SizeFraction], Field(min_length=1, max_length=50)]] = None
@@ -117,7 +118,9 @@ class Material(_Section):
     particle_friction: Friction
     #: Share of particles that slide rather than roll (the paper's "% restrain"), 0..1.
     restraint: Fraction = 1.0
+    #: Measured terminal settling velocity [m/s]; default: computed by terminal_velocity_method.
     terminal_velocity_mps: Optional[bounded(0.05, 200, "terminal velocity [m/s]: fine powder to large lumps")] = None
+    #: Drag correlation that computes the terminal velocity when none is given.
     terminal_velocity_method: Literal["pettyjohn", "haider_levenspiel"] = "pettyjohn"
     #: Adhesive (cohesive) stress between burden and belt; 0 for a free-flowing solid.
     adhesive_stress_pa: bounded(0, 1e4, "adhesive stress [Pa]: 10 kPa is a sticky clay") = 0.0
@@ -150,10 +153,13 @@ class Liner(_Section):
     """A surface material; friction is against the case's bulk material."""
 
     wall_friction: Friction
+    #: Restitution of a particle on this liner (DEM); default: the material's.
     restitution: Optional[Restitution] = None
 
 
 class FeedConveyor(_Section):
+    """The feed belt and its head pulley, from which the burden is discharged."""
+
     belt_speed_mps: BeltSpeed
     feed_rate_tph: bounded(0.01, 20000, "feed rate [t/h]: a trickle to beyond the largest conveyors (~15,000 t/h)")
     belt_width_m: SurfaceWidth
@@ -252,6 +258,7 @@ LOWEST_LEVEL_M = -10.0
 
 
 class ReceivingConveyor(_Section):
+    """The belt the stream lands on: its speed for the exit-velocity check, its surface level."""
     belt_speed_mps: bounded(0, 15, "receiving belt speed [m/s]; 0 for a stopped belt or a bin")
     inclination_deg: BeltIncline = 0.0
     #: Level of the belt's surface below the stream's landing [m]: below the head pulley,
@@ -288,6 +295,7 @@ class ChuteFlow(_Section):
 
 
 class GolkaDivergence(_Section):
+    """Golka's divergent coefficients of the upper and lower streams (method golka_divergent)."""
     upper: Fraction = 0.0
     lower: Fraction = 0.0
 
@@ -306,17 +314,21 @@ def _distinct(names: list[str]) -> list[str]:
 class Trajectory(_Section):
     """Settings of the discharge-trajectory study."""
 
+    #: The trajectory methods to compute (``chute methods`` lists them); default: all.
     methods: Annotated[list[Literal[TRAJECTORY_METHOD_NAMES]], Field(min_length=1),  # type: ignore[valid-type]
                        AfterValidator(_distinct)] = list(TRAJECTORY_METHOD_NAMES)
     #: Lowest level drawn [m]; default: the receiving belt's surface, else 1.5 m below the pulley.
     z_end_m: Optional[bounded(LOWEST_LEVEL_M, 0, "below the head pulley and at most 10 m below it [m]")] = None
     #: Static and kinetic friction of the burden on the belt; default: the belt liner's.
     belt_friction_static: Optional[Friction] = None
+    #: Kinetic friction of the burden on the belt; default: the belt liner's.
     belt_friction_kinetic: Optional[Friction] = None
     golka_divergence: GolkaDivergence = GolkaDivergence()
 
 
 class Environment(_Section):
+    """The air round the stream: it enters the computed terminal velocity."""
+
     air_density_kgm3: bounded(0.05, 5, "air density [kg/m^3]: high altitude to compressed air") = 1.2
     air_viscosity_pas: bounded(1e-6, 1e-3, "dynamic viscosity of air [Pa s] (1.8e-5 at 20 C)") = 1.81e-5
 
@@ -464,9 +476,13 @@ RecordingMethod = Annotated[Union[TrackedParticles, GridEnvelope, RawTracks], Fi
 
 
 class Recording(_Section):
+    """A recording of the stream, from a rig or synthetic: one CSV file for one zone."""
+
+    #: The zone recorded: speeds on the hood or spoon, or the free stream's envelope.
     zone: Literal["hood", "spoon", "trajectory"]
     #: CSV path, relative to the case file's folder.
     file: Annotated[Text, Field(min_length=1, max_length=4096)]
+    #: Name of the recording in tables, plots and the report; default: the file's name without extension.
     label: Optional[Annotated[Text, Field(max_length=200)]] = None
     #: How the recording was taken (docs/observation-model.md).  Default: the ``# method:``
     #: line of the file's header, else the paper's method for the file's kind (binned:
@@ -550,7 +566,9 @@ class Calibration(_Section):
 class Case(_Section):
     """One transfer at one operating point."""
 
+    #: Name of the case, shown in every output and report.
     name: Annotated[Text, Field(min_length=1, max_length=200)]
+    #: One line shown under the name in the report.
     description: Optional[Text] = None
     material: Material
     #: Surface materials by name; the names reach DEM decks, so they are identifiers.
