@@ -310,8 +310,13 @@ def _run_dem(case_path: str, out_dir: str, profile, on_progress=None) -> Optiona
 
 
 def run_sweep(plan: SweepPlan, out: Path, *, profile=None, jobs: int = 1, overwrite: bool = False,
-              say: Callable[[str], None] = lambda s: None) -> "SweepResult":
-    """Run every planned run on this machine (``jobs`` at a time), then collect."""
+              say: Callable[[str], None] = lambda s: None, shown: Optional[Path] = None) -> "SweepResult":
+    """Run every planned run on this machine (``jobs`` at a time), then collect.
+
+    ``shown`` is where ``out`` will be once the command swaps it in (``chute sweep`` writes
+    beside its --out): messages and the runs' errors name that place.
+    """
+    where = (lambda text: text.replace(str(out), str(shown))) if shown is not None else (lambda text: text)
     if plan.engine == "dem" and profile is None:
         raise ValueError("a DEM sweep needs an engine profile")
     _prepare(out, overwrite)
@@ -331,14 +336,15 @@ def run_sweep(plan: SweepPlan, out: Path, *, profile=None, jobs: int = 1, overwr
         cancel = Cancel()
 
         def one(a):
-            say(f"running DEM {Path(a[0]).stem} in {a[1]}")
+            say(where(f"running DEM {Path(a[0]).stem} in {a[1]}"))
             error = _run_dem(a[0], a[1], profile, on_progress=cancel.check)
             if cancel.event.is_set():
                 raise KeyboardInterrupt  # do not report an interrupted sweep as finished
             return error
 
-        results = run_parallel(one, args, jobs, cancel, str(out / "runs"))
+        results = run_parallel(one, args, jobs, cancel, where(str(out / "runs")))
     for r, e in zip(plan.runs, results):
+        e = where(e) if e else e
         errors[r.id] = e
         if e:
             say(f"{r.id} failed: {e}")

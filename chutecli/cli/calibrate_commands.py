@@ -214,8 +214,12 @@ def sweep(case: Optional[Path], out: Optional[Path], vary: tuple[str, ...], desi
     loaded = load_case(case)
     runs = sw.design_from_file(design, loaded) if design else sw.cartesian(_assignments(vary, "--vary"))
     plan = sw.plan_sweep(loaded, runs, engine=model, n_procs=n_procs)
+    from chutecli.io import output_folder
+
     if emit_jobs:
-        files = sw.emit_jobs(plan, out, overwrite=overwrite)
+        with output_folder(out, overwrite=overwrite) as folder:
+            sw.emit_jobs(plan, folder, overwrite=True)
+        files = {"commands": out / sw.JOBS, "slurm": out / sw.SLURM}
         click.echo(f"{len(plan.runs)} run(s) written as jobs: {files['commands']} (one command per line), "
                    f"{files['slurm']} (sbatch); gather with: chute sweep --collect {out}")
         return
@@ -224,7 +228,11 @@ def sweep(case: Optional[Path], out: Optional[Path], vary: tuple[str, ...], desi
         from chutecli.dem.engine import EngineProfile
 
         profile = EngineProfile.find(liggghts, n_procs=n_procs, timeout_s=timeout_s)
-    result = sw.run_sweep(plan, out, profile=profile, jobs=jobs, overwrite=overwrite, say=_say)
+    # Written beside OUT and swapped in when every run has been tried: an interrupted or
+    # crashed sweep leaves OUT as it was (failed runs are results: they are in sweep.csv).
+    with output_folder(out, overwrite=overwrite) as folder:
+        result = sw.run_sweep(plan, folder, profile=profile, jobs=jobs, overwrite=True, say=_say, shown=out)
+    result.out = out
     _report_sweep(result, out)
 
 
