@@ -22,7 +22,7 @@ import os
 import shutil
 import tempfile
 from pathlib import Path
-from typing import Callable, Iterator
+from typing import Callable, Iterator, Optional
 
 import numpy as np
 import pandas as pd
@@ -183,14 +183,16 @@ def keep_failed(new: Path, out: Path) -> Path:
 
 @contextlib.contextmanager
 def output_folder(out: Path, *, overwrite: bool, option: str = "--out", keep_on_engine_failure: bool = True,
-                  seed_from_existing: tuple[str, ...] = ()) -> Iterator[Path]:
+                  seed_from_existing: tuple[str, ...] = (),
+                  on_kept: Optional[Callable[[Path, Path], None]] = None) -> Iterator[Path]:
     """Write a command's outputs into a sibling of ``out`` and swap it in only on success.
 
     Yields the folder to write into.  When the body raises, ``out`` is untouched; an
     :class:`EngineError` (a run that failed) keeps what was written, with its logs, at
     ``out`` (nothing was there) or ``<out>.failed`` and says where in the error; any
     other error removes it.  ``seed_from_existing`` names entries of an existing ``out``
-    copied into the new folder first (a command that reuses earlier runs).
+    copied into the new folder first (a command that reuses earlier runs);
+    ``on_kept(temporary, kept)`` mends what a kept folder says about where it was made.
 
     Raises
     ------
@@ -213,7 +215,9 @@ def output_folder(out: Path, *, overwrite: bool, option: str = "--out", keep_on_
     except EngineError as exc:
         if keep_on_engine_failure and holds_results(new):
             kept = keep_failed(new, out)
-            text = _retarget(str(exc), new, kept)
+            if on_kept is not None:
+                on_kept(new, kept)
+            text = retarget(str(exc), new, kept)
             if str(kept) not in text:
                 text += f"; the failed run is kept in {kept}"
             raise EngineError(text + (f" ({out} still holds the earlier result)" if kept != out else "")) from None
@@ -225,7 +229,7 @@ def output_folder(out: Path, *, overwrite: bool, option: str = "--out", keep_on_
     swap_in(new, out)
 
 
-def _retarget(text: str, new: Path, kept: Path) -> str:
+def retarget(text: str, new: Path, kept: Path) -> str:
     """An error message that named the temporary folder, naming where it was kept instead."""
     return text.replace(str(new.absolute()), str(kept)).replace(str(new), str(kept))
 

@@ -29,7 +29,7 @@ from typing import Callable, Iterator, Optional
 
 from chutecli.dem.manifest import MANIFEST, RunManifest, read_manifest, write_manifest  # noqa: F401 (re-exported)
 from chutecli.errors import EngineError, OptionError
-from chutecli.io import output_folder
+from chutecli.io import output_folder, retarget
 
 log = logging.getLogger("chutecli")
 
@@ -381,5 +381,14 @@ def run_folder(out: Path, *, overwrite: bool = False) -> Iterator[Path]:
     OutputExistsError
         ``out`` holds files and ``overwrite`` is false.
     """
-    with output_folder(out, overwrite=overwrite) as directory:
+    with output_folder(out, overwrite=overwrite, on_kept=_manifest_names_kept_folder) as directory:
         yield directory
+
+
+def _manifest_names_kept_folder(made_in: Path, kept: Path) -> None:
+    """A kept failed run's manifest names the folder it is in, not the temporary one it was made in."""
+    if not (kept / MANIFEST).is_file():
+        return
+    manifest = read_manifest(kept)
+    if manifest.failure:
+        write_manifest(kept, manifest.model_copy(update={"failure": retarget(manifest.failure, made_in, kept)}))

@@ -57,6 +57,7 @@ def test_the_watchdog_stops_an_engine_that_prints_nothing(tmp_path):
     assert f"logs kept in {out}" in line
     manifest = json.loads((out / "run.json").read_text())
     assert manifest["status"] == "failed" and "timeout" in manifest["failure"]
+    assert manifest["failure"].endswith(f"logs kept in {out}")  # where it is, not the temporary folder it was made in
 
 
 @pytest.mark.parametrize("value", ["nan", "-1", "0", "inf", "-inf"])
