@@ -80,14 +80,16 @@ def steady_cost(screen: Path, t_from: float = 0.7) -> float:
 
 def binary_read(directory: Path) -> tuple[float, float, float, int]:
     """(GB read, GB/s chute's reader, GB/s np.fromfile, frames) over a run's binary dumps."""
-    from chutecli.dem.dumps import dump_files, iter_frames
+    from chutecli.dem.dumps import dump_files, read_series
 
     files = [f for f in dump_files(directory) if f.suffix == ".bin"]
+    if not files:
+        return 0.0, 0.0, 0.0, 0
     size = sum(f.stat().st_size for f in files) / 1e9
     for f in files:  # both readers from the page cache
         np.fromfile(f, dtype=np.uint8)
     t0 = time.perf_counter()
-    n = sum(1 for f in files for _ in iter_frames(f))
+    n = sum(1 for _ in read_series(directory))  # as the reduction reads them
     t_read = time.perf_counter() - t0
     t0 = time.perf_counter()
     for f in files:

@@ -47,9 +47,27 @@ def base_and_k(name: str) -> tuple[str, float]:
     return m.group(1), float(m.group(2).replace("p", "."))
 
 
-def compare(run_dir: Path, ref_dir: Path) -> dict:
-    """Worst deviations of a run's tables from the reference's, and the verdict."""
+def recorded_bins(case_file: Path) -> dict[str, set[float]]:
+    """Per zone, the angles the case's recordings (the rig's tables) hold a speed at."""
+    from chutecli.spec.loader import load_case
+    from chutecli.spec.recordings import load_recordings
+
+    case = load_case(case_file)
+    out: dict[str, set[float]] = {}
+    for rec in load_recordings(case):
+        if rec.zone in ("hood", "spoon"):
+            table = rec.data
+            out.setdefault(rec.zone, set()).update(float(t) for t, v in zip(table.theta_deg, table.v_avg_mps) if np.isfinite(v))
+    return out
+
+
+def compare(run_dir: Path, ref_dir: Path, only_bins: dict[str, set[float]] | None = None) -> dict:
+    """Worst deviations of a run's tables from the reference's, and the verdict.
+
+    ``only_bins``: judge only these angles per zone (the bins a recording holds)."""
     vel, ref = pd.read_csv(run_dir / "dem_velocity.csv"), pd.read_csv(ref_dir / "dem_velocity.csv")
+    if only_bins is not None:
+        ref = ref[[float(t) in only_bins.get(z, set()) for z, t in zip(ref.zone, ref.theta_deg)]]
     merged = ref.merge(vel, on=["zone", "theta_deg"], suffixes=("_ref", ""), how="left")
     judged = merged[(merged["n_ref"] >= MIN_SAMPLES) & (merged["n"].fillna(0) >= MIN_SAMPLES)]
     dev = (judged["v_avg_mps"] - judged["v_avg_mps_ref"]) / judged["v_avg_mps_ref"]
@@ -96,6 +114,9 @@ def row_for(run_dir: Path) -> dict:
     s = json.loads((run_dir / "summary.json").read_text())
     ref_m = json.loads((RESULTS / base / "run.json").read_text())
     c = compare(run_dir, RESULTS / base)
+    case_file = ROOT / "cases" / "dem" / f"{base}.yaml"
+    bins = recorded_bins(case_file) if case_file.is_file() else {}
+    on_recorded = compare(run_dir, RESULTS / base, bins) if bins else None
     hood = c["exit"].get("hood", {})
     return {
         "case": base, "k": k, "holds": c["holds"],
@@ -103,6 +124,9 @@ def row_for(run_dir: Path) -> dict:
         "exit_dev_pct": round(hood.get("dev_pct", np.nan), 2),
         "worst_bin": c["worst_bin"], "worst_bin_dev_pct": None if c["worst_bin_dev_pct"] is None else round(c["worst_bin_dev_pct"], 2),
         "bins_judged": c["bins_judged"], "bins_missing": c["bins_missing"],
+        "holds_on_recorded_bins": None if on_recorded is None else on_recorded["holds"],
+        "worst_recorded_bin_dev_pct": None if on_recorded is None or on_recorded["worst_bin_dev_pct"] is None
+        else round(on_recorded["worst_bin_dev_pct"], 2),
         "envelope_dev_mm": None if c["envelope_dev_mm"] is None else round(c["envelope_dev_mm"], 1),
         "envelope_lower_bins_excluded": c["envelope_lower_bins_excluded"],
         "lost_share": round(s["mass_balance"]["lost_share"] or 0.0, 3),
@@ -133,7 +157,7 @@ def main(argv=None) -> None:
     for c in args.cases if args.action == "run" else []:
         run(Path(c).resolve(), args.np)
     rows = []
-    for run_dir in sorted(p for p in RUNS.glob("*_cg*") if (p / "run.json").is_file()):
+    for run_dir in sorted(p for p in RUNS.glob("*_cg*") if (p / "run.json").is_file() and not p.name.startswith(".")):
         if not (RESULTS / base_and_k(run_dir.name)[0] / "run.json").is_file():
             continue  # no full-size run to compare with (e.g. a changed case at its largest valid k)
         m = json.loads((run_dir / "run.json").read_text())
@@ -155,7 +179,9 @@ def main(argv=None) -> None:
             w.writerows(rows)
         for case, group in table.groupby("case"):
             ok = group[group.holds]
-            print(f"{case}: largest k that holds: {ok.k.max() if len(ok) else 'none'} (tried {sorted(group.k)})")
+            ok_rec = group[group.holds_on_recorded_bins == True]  # noqa: E712 (None where there are no recordings)
+            print(f"{case}: largest k that holds: {ok.k.max() if len(ok) else 'none'} on every bin; "
+                  f"{ok_rec.k.max() if len(ok_rec) else 'none'} on the bins the recordings hold (tried {sorted(group.k)})")
 
 
 if __name__ == "__main__":

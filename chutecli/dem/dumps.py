@@ -218,13 +218,14 @@ def iter_binary_frames(path: str | Path, columns: list[str] | None = None) -> It
     path = Path(path)
     names = columns if columns is not None else dump_columns(path.parent)
     try:
-        data = path.read_bytes()
+        # np.fromfile reads straight into an array; every column below is a view into it
+        data = np.fromfile(path, dtype=np.uint8)
     except OSError as exc:
         raise DumpError(path, f"cannot read the dump ({exc.strerror or exc})") from None
-    if not data:
+    if not data.size:
         raise DumpError(path, "not a LIGGGHTS dump (the file is empty)")
     pos = 0
-    while pos < len(data):
+    while pos < data.size:
         try:
             triclinic = int(np.frombuffer(data, "<i4", 1, pos + 16)[0])
             head_type = _BIN_HEADER_TRICLINIC if triclinic else _BIN_HEADER
@@ -251,12 +252,13 @@ def iter_binary_frames(path: str | Path, columns: list[str] | None = None) -> It
                                   f"expected {n} atoms x {size_one} columns")
         table = values.reshape(n, size_one)
         box = head["box"]
+        # columns are strided views of the frame (no copy): the reduction only indexes them
         yield DumpFrame(int(head["timestep"]), (float(box[0]), float(box[2]), float(box[4])),
                         (float(box[1]), float(box[3]), float(box[5])),
-                        {name: np.ascontiguousarray(table[:, i]) for i, name in enumerate(names)}, str(path))
+                        {name: table[:, i] for i, name in enumerate(names)}, str(path))
 
 
-def iter_frames(path: str | Path) -> Iterator[DumpFrame]:
+def iter_frames(path: str | Path, columns: list[str] | None = None) -> Iterator[DumpFrame]:
     """Every frame of one dump file (text, or binary for a ``.bin`` name), in file order.
 
     Raises
@@ -267,7 +269,7 @@ def iter_frames(path: str | Path) -> Iterator[DumpFrame]:
     """
     path = Path(path)
     if path.suffix == ".bin":
-        yield from iter_binary_frames(path)
+        yield from iter_binary_frames(path, columns)
         return
     try:
         data = path.read_bytes()
@@ -340,8 +342,11 @@ def read_series(directory: str | Path, pattern: str | None = None) -> Iterator[D
         frame's, or the series' time steps do not increase.
     """
     last = -1
-    for path in dump_files(directory, pattern):
-        for i, frame in enumerate(iter_frames(path)):
+    files = dump_files(directory, pattern)
+    # the column names of binary dumps once for the series, not once per file
+    columns = dump_columns(directory) if any(p.suffix == ".bin" for p in files) else None
+    for path in files:
+        for i, frame in enumerate(iter_frames(path, columns if path.suffix == ".bin" else None)):
             if i == 0 and frame.timestep != dump_step(path):
                 raise DumpError(path, f"the file name says step {dump_step(path)}, its first frame is step "
                                       f"{frame.timestep} (renamed or mixed-up dump)", 2)
