@@ -660,6 +660,20 @@ def _speed_on_path(u_of_theta_rad, theta_deg, theta_start, theta_end):
     return v
 
 
+def _stream_inputs(wall_friction, k_v, mass_flow_kgs, bulk_density_kgm3, g, terminal_velocity_mps):
+    """The validated stream and surface inputs of the flow models: (mu_w, K_v, Q_m, rho_b, g,
+    1/v_t^2, 0 without drag)."""
+    mu_w = _non_negative("wall_friction", wall_friction)
+    kv = _non_negative("k_v", k_v)
+    q = _non_negative("mass_flow_kgs", mass_flow_kgs)
+    rho = _positive("bulk_density_kgm3", bulk_density_kgm3)
+    g = _positive("g", g)
+    drag = 0.0
+    if terminal_velocity_mps is not None:
+        drag = 1.0 / _positive("terminal_velocity_mps", terminal_velocity_mps) ** 2
+    return mu_w, kv, q, rho, g, drag
+
+
 def _width_function(width_m: WidthSpec, name: str = "width_m") -> Callable[[float], float]:
     if callable(width_m):
         def width(x: float) -> float:
@@ -885,14 +899,8 @@ class _ArcSetting:
         v_in = _positive("v_in_mps", v_in_mps)
         if v_in <= STALL_SPEED_MPS:
             raise ValueError(f"v_in_mps must exceed STALL_SPEED_MPS = {STALL_SPEED_MPS} m/s")
-        mu_w = _non_negative("wall_friction", wall_friction)
-        kv = _non_negative("k_v", k_v)
-        q = _non_negative("mass_flow_kgs", mass_flow_kgs)
-        rho = _positive("bulk_density_kgm3", bulk_density_kgm3)
-        g = _positive("g", g)
-        drag = 0.0
-        if terminal_velocity_mps is not None:
-            drag = 1.0 / _positive("terminal_velocity_mps", terminal_velocity_mps) ** 2
+        mu_w, kv, q, rho, g, drag = _stream_inputs(wall_friction, k_v, mass_flow_kgs, bulk_density_kgm3, g,
+                                                   terminal_velocity_mps)
         sigma_a = _non_negative("adhesive_stress_pa", adhesive_stress_pa)
         if sigma_a > 0.0 and q <= 0.0:
             raise ValueError("adhesive_stress_pa > 0 needs mass_flow_kgs > 0 (the stream depth)")
@@ -1142,17 +1150,11 @@ def straight_flow(
     if not -90.0 <= alpha_deg <= 90.0:
         raise ValueError(f"slope_deg must lie in [-90, 90], got {alpha_deg!r}")
     v_in = _non_negative("v_in_mps", v_in_mps)
-    mu_w = _non_negative("wall_friction", wall_friction)
-    kv = _non_negative("k_v", k_v)
-    q = _non_negative("mass_flow_kgs", mass_flow_kgs)
-    rho = _positive("bulk_density_kgm3", bulk_density_kgm3)
-    g = _positive("g", g)
+    mu_w, kv, q, rho, g, drag = _stream_inputs(wall_friction, k_v, mass_flow_kgs, bulk_density_kgm3, g,
+                                               terminal_velocity_mps)
     if int(n) != n or n < 2:
         raise ValueError(f"n must be an integer >= 2, got {n!r}")
     n = int(n)
-    drag = 0.0
-    if terminal_velocity_mps is not None:
-        drag = 1.0 / _positive("terminal_velocity_mps", terminal_velocity_mps) ** 2
     width = _width_function(width_m)
     mu_of = _mu_function(mu_w, kv, q, rho, equivalent_friction)
     alpha = math.radians(alpha_deg)
