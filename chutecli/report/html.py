@@ -48,7 +48,8 @@ RECORDED_ENVELOPE_COLOUR = "0.45"
 
 
 #: The discharge is drawn again, enlarged, when all of it fits in this share of the
-#: drawing's width: a hood close to the pulley leaves the free flight a few centimetres long.
+#: drawing's width and height: a hood close to the pulley leaves the free flight a few
+#: centimetres long.
 INSET_WHEN_SHARE = 0.35
 
 
@@ -107,15 +108,16 @@ def plot_geometry(op: OperatingPointComparison) -> bytes:
     _draw_stream(ax, op)
     finish_transfer_axes(fig, ax, case, "free flight up to the first surface")
     extent = _discharge_extent(op)
-    x_lo, x_hi = ax.get_xlim()
-    if extent is not None and (extent[1] - extent[0]) < INSET_WHEN_SHARE * (x_hi - x_lo):
+    (x_lo, x_hi), (z_lo, z_hi) = ax.get_xlim(), ax.get_ylim()
+    if (extent is not None and extent[1] - extent[0] < INSET_WHEN_SHARE * (x_hi - x_lo)
+            and extent[3] - extent[2] < INSET_WHEN_SHARE * (z_hi - z_lo)):
         x0, x1, z0, z1 = extent
         pad = 0.15 * max(x1 - x0, z1 - z0, 0.02)
         inset = ax.inset_axes([0.58, 0.58, 0.4, 0.4])
         _draw_stream(inset, op)  # no legend: the main drawing has it
         inset.set_xlim(x0 - pad, x1 + pad)
         inset.set_ylim(z0 - pad, z1 + pad)
-        inset.set_aspect("equal", adjustable="datalim")
+        inset.set_aspect("equal", adjustable="box")
         inset.tick_params(labelsize=7)
         inset.text(0.02, 0.97, "discharge, enlarged", transform=inset.transAxes, fontsize=8, va="top")
         inset.grid(True, lw=0.3)
