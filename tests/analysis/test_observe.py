@@ -260,3 +260,22 @@ def test_feed_changes_the_width_slip_shifts_the_centre_line():
     _, drop_width = offset("smoke_trajectory_droplong", "z_width")
     _, drop_centre = offset("smoke_trajectory_droplong", "z_centre")
     assert abs(drop_width.mean()) > abs(drop_centre.mean())
+
+
+def test_drop_insertion_raises_only_the_insertion_face():
+    """dem.insertion: drop pours the stream from DROP_HEIGHT_M above the belt (along the belt's
+    normal); the deck is otherwise the belt-inserted one."""
+    from chutecli.dem.deck import DROP_HEIGHT_M, render_deck
+    from chutecli.spec.loader import load_case
+    from chutecli.spec.overrides import with_overrides
+
+    case = load_case(ROOT / "cases" / "observe" / "smoke_trajectory.yaml")
+    deck_belt, meshes_belt, _ = render_deck(case)
+    deck_drop, meshes_drop, _ = render_deck(with_overrides(case, {"dem.insertion": "drop"}))
+    beta = math.radians(case.feed_conveyor.inclination_deg)
+    lift = meshes_drop["insert_face"].triangles - meshes_belt["insert_face"].triangles
+    assert np.allclose(lift, [-DROP_HEIGHT_M * math.sin(beta), 0.0, DROP_HEIGHT_M * math.cos(beta)])
+    # the face is a mesh file: the deck's commands change only where the box grows to hold it
+    changed = [(a, b) for a, b in zip(deck_belt.splitlines(), deck_drop.splitlines()) if a != b]
+    assert len(deck_belt.splitlines()) == len(deck_drop.splitlines())
+    assert changed and all(a.startswith("region") for a, _ in changed), changed
