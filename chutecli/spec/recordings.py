@@ -255,7 +255,12 @@ def header_method(path: Path, text: str) -> Optional[RecordingMethod]:
             value = yaml.safe_load(body[len("method:"):])
             return TypeAdapter(RecordingMethod).validate_python(value)
         except (yaml.YAMLError, ValidationError) as exc:
-            why = exc.errors()[0]["msg"] if isinstance(exc, ValidationError) else "not a YAML mapping"
+            if isinstance(exc, ValidationError):
+                err = exc.errors()[0]
+                where = ".".join(str(p) for p in err["loc"][1:])  # the first is the method's kind
+                why = f"{where}: {err['msg']}" if where else err["msg"]
+            else:
+                why = "not a YAML mapping"
             raise CaseError(path, f"line {line_no} (# method:)", f"expected a recording method mapping, {why}") from None
     return None
 

@@ -279,3 +279,31 @@ def test_drop_insertion_raises_only_the_insertion_face():
     changed = [(a, b) for a, b in zip(deck_belt.splitlines(), deck_drop.splitlines()) if a != b]
     assert len(deck_belt.splitlines()) == len(deck_drop.splitlines())
     assert changed and all(a.startswith("region") for a, _ in changed), changed
+
+
+def test_a_recordings_method_from_the_case_else_its_header_else_the_default(tmp_path):
+    from chutecli.errors import CaseError
+    from chutecli.spec.loader import load_case
+    from chutecli.spec.overrides import with_overrides, write_case
+    from chutecli.spec.recordings import load_recordings
+
+    case = load_case(ROOT / "cases" / "uow_hood_2mps_5tph.yaml")
+    table = (ROOT / "cases" / "recordings" / "uow_hood_2mps_5tph.csv").read_text()
+    (tmp_path / "hood.csv").write_text("# method: {kind: tracked_particles, count_per_bin: 31, frames_apart: 10}\n" + table)
+    (tmp_path / "plain.csv").write_text(table)
+
+    def loaded(recording):
+        write_case(with_overrides(case, {"recordings": [recording]}), tmp_path / "case.yaml")
+        return load_recordings(load_case(tmp_path / "case.yaml"))[0].method
+
+    from_header = loaded({"zone": "hood", "file": "hood.csv"})
+    assert (from_header.count_per_bin, from_header.frames_apart) == (31, 10)
+    assert from_header.speed_noise_mps == pytest.approx(math.sqrt(2) * 0.5e-3 / 0.01)
+    from_case = loaded({"zone": "hood", "file": "hood.csv", "method": {"kind": "tracked_particles", "count_per_bin": 8}})
+    assert from_case.count_per_bin == 8
+    assert loaded({"zone": "hood", "file": "plain.csv"}) == default_method("tracked_particles")
+    with pytest.raises(CaseError, match=r"recordings\[0\]\.method\.kind"):
+        loaded({"zone": "hood", "file": "plain.csv", "method": {"kind": "grid_envelope"}})
+    (tmp_path / "bad.csv").write_text("# method: {kind: tracked_particles, count_per_bin: 0}\n" + table)
+    with pytest.raises(CaseError, match=r"line 1 \(# method:\).*count_per_bin"):
+        loaded({"zone": "hood", "file": "bad.csv"})
