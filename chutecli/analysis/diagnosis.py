@@ -359,7 +359,12 @@ class Predictor:
                     self._null_surrogate[op.index] = self._surrogate(op, {})
                 null = self._null_surrogate[op.index]
                 for key, idx in self._index[op.index].items():
-                    pred[idx] = self.obs.baseline.to_numpy()[idx] + (values[key] - null[key])
+                    # where the surrogate does not reach a bin even without the effect (DEM
+                    # reaches spoon bins Roberts' stream misses), it cannot say what the effect
+                    # changes there: no change, rather than a miss that every value but the
+                    # null (the baseline itself) would pay for
+                    change = np.where(np.isfinite(null[key]), values[key] - null[key], 0.0)
+                    pred[idx] = self.obs.baseline.to_numpy()[idx] + change
             else:
                 for key, idx in self._index[op.index].items():
                     pred[idx] = values[key]
