@@ -33,13 +33,13 @@ def check(case: Path) -> None:
     Exit status 0 when the case is valid, 2 with a one-line message naming the file,
     the key and what was expected when it is not.
     """
-    from chutecli.predict.transfer import check_reachable
+    from chutecli.predict.transfer import check_runnable
     from chutecli.spec.loader import load_case
     from chutecli.spec.recordings import load_recordings
 
     loaded = load_case(case)
     recs = load_recordings(loaded)
-    check_reachable(loaded)
+    check_runnable(loaded)
     parts = [p for p in ("hood", "spoon", "receiving_conveyor") if getattr(loaded, p) is not None]
     click.echo(
         f"{case}: valid - {loaded.name!r}; "

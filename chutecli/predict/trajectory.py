@@ -256,7 +256,15 @@ def study_trajectories(case: Case, methods: Optional[list[str]] = None, recordin
         if reason is not None:
             res.applicable, res.reason = False, reason
         else:
-            paths = compute_trajectories(name, op, level)
+            try:
+                paths = compute_trajectories(name, op, level)
+            except ValueError as exc:
+                # The physics refuses what it cannot follow (a drag flight at a terminal velocity
+                # of centimetres a second does not come down within its step limit): a stated
+                # outcome for this method, not a crash of the study.
+                res.applicable, res.reason = False, f"flight not followed to z = {level:g} m: {exc}"
+                results[name] = res
+                continue
             res.paths = {s: (np.asarray(x, dtype=float), np.asarray(z, dtype=float)) for s, (x, z) in paths.items()}
             summary = launch_summary(name, op)
             res.launch = {

@@ -26,7 +26,7 @@ from chutecli.errors import CaseError
 from chutecli.geometry.arcs import arc_point, first_impact, flow_direction
 from chutecli.physics import chute_flow as cf
 from chutecli.physics.flight import fly_states
-from chutecli.predict.trajectory import material_terminal_velocity, stream_launch, stream_width
+from chutecli.predict.trajectory import material_terminal_velocity, stream_launch, stream_width, study_trajectories
 from chutecli.spec.model import Case
 
 #: Time step of the sampled free-fall paths [s]: 0.2 ms moves a 5 m/s stream 1 mm,
@@ -262,11 +262,12 @@ def _impact_on(case: Case, kind: str, path: Path2D) -> tuple[float, float, float
     width = min(stream_width(case), arc.width_m)
     mu = _mu_at(case, arc.liner, math.hypot(vx, vz), width)
     after, incidence = cf.impact_speed((vx, vz), (float(tx), float(tz)), mu, case.chute_flow.impact_loss_factor)
-    if after <= 0:
+    if after <= cf.STALL_SPEED_MPS:  # what Roberts' flow can start from
         raise CaseError(
             case.source or "<case>",
             kind,
-            f"the stream meets the {kind} at {incidence:.0f} deg to its surface and keeps no speed along it",
+            f"the stream meets the {kind} at {incidence:.0f} deg to its surface and keeps no speed along it "
+            f"({after:.2g} m/s): it stalls at the impact",
         )
     return hit.theta_deg, float(after), math.hypot(vx, vz), float(incidence), path.upto(hit.index, hit.fraction)
 
@@ -329,7 +330,7 @@ def _flow_on(case: Case, kind: str, theta0: float, v0: float, source: str, v_bef
         mu = _mu_at(case, arc.liner, math.hypot(vx, vz), float(width(hit.theta_deg)) if callable(width) else width)
         after, _ = cf.impact_speed((vx, vz), (float(ftx), float(ftz)), mu, case.chute_flow.impact_loss_factor)
         airborne.append((float(res.end_theta_deg), float(hit.theta_deg)))
-        if after <= 0:
+        if after <= cf.STALL_SPEED_MPS:
             break
         theta_in, v_in = hit.theta_deg, float(after)
     last = pieces[-1]
@@ -388,7 +389,7 @@ def _recorded_angles(recordings, zone: str) -> np.ndarray:
 def check_reachable(case: Case) -> None:
     """Raise :class:`CaseError` if the discharged stream cannot reach the first surface.
 
-    Called by the loader, so a case whose hood the stream misses is refused up front.
+    The quick check of a variant (sweeps); :func:`check_runnable` follows the whole chain.
     """
     if case.hood is None and case.spoon is None:
         return
@@ -397,6 +398,19 @@ def check_reachable(case: Case) -> None:
         return
     x0, z0, vx0, vz0 = stream_launch(case)
     _impact_on(case, first, free_flight(x0, z0, vx0, vz0, _drag(case)))
+
+
+def check_runnable(case: Case) -> None:
+    """Raise :class:`CaseError` for what the models refuse, so ``chute check`` refuses it too.
+
+    The loader checks everything that needs no physics; this runs what ``flow`` and
+    ``trajectory`` compute (about 0.1 s): the discharge by every method of the case, the
+    first impact, the flow through hood and spoon and the fall onto the receiving belt.
+    A case it passes runs through every command.
+    """
+    study_trajectories(case)
+    if case.hood is not None or case.spoon is not None:
+        predict_flow(case)
 
 
 def predict_flow(case: Case, recordings=None) -> TransferFlow:

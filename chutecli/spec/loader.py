@@ -134,6 +134,7 @@ def case_from_mapping(data: Any, source: str | Path = "<case>") -> Case:
     _check_references(case, source)
     _check_entries(case, source)
     _check_levels(case, source)
+    _check_dem(case, source)
     case._source = str(source)
     return case
 
@@ -204,6 +205,16 @@ def _check_levels(case: Case, source: str | Path) -> None:
     if z_end is not None and z_end >= below_pulley:
         raise CaseError(source, "trajectory.z_end_m",
                         f"expected a level below the head pulley (below {below_pulley:.3g} m), got {z_end:g}")
+
+
+def _check_dem(case: Case, source: str | Path) -> None:
+    """The DEM model's side walls fit inside each arc (the meshes are built from its centre)."""
+    h = case.dem.side_wall_height_m
+    for arc_name in ("hood", "spoon"):
+        arc = getattr(case, arc_name)
+        if arc is not None and h >= arc.radius_m:
+            raise CaseError(source, "dem.side_wall_height_m",
+                            f"expected a height below the {arc_name}'s radius ({arc.radius_m:g} m), got {h:g}")
 
 
 def load_case(path: str | Path, *, check_recordings: bool = True) -> Case:

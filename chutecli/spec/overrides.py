@@ -10,6 +10,7 @@ that key, exactly as the loader would report it.
 from __future__ import annotations
 
 import copy
+import os
 from pathlib import Path
 from typing import Any, Mapping
 
@@ -17,6 +18,7 @@ import yaml
 
 from chutecli.errors import CaseError
 from chutecli.io import write_text
+from chutecli.spec.loader import case_from_mapping
 from chutecli.spec.model import Case
 
 
@@ -49,8 +51,6 @@ def with_overrides(case: Case, overrides: Mapping[str, Any], *, name_suffix: str
     CaseError
         An unknown key or a value outside its range, naming the key path.
     """
-    from chutecli.spec.loader import case_from_mapping
-
     source = case.source or "<case>"
     data = copy.deepcopy(case.model_dump(mode="python", exclude_unset=False))
     for path, value in overrides.items():
@@ -89,8 +89,6 @@ def write_case(case: Case, path: str | Path, *, header: str = "", recordings_fro
     ``recordings_from`` is the folder the case's recording paths are relative to; they
     are rewritten relative to the new file's folder.
     """
-    import os
-
     path = Path(path)
     data = case.model_dump(mode="json", exclude_defaults=True)
     data["name"] = case.name

@@ -71,6 +71,9 @@ CLASSES = [
      "receiving_conveyor.surface_z_m: expected a value greater than or equal to -10, got -1000"),
     ("z_end_above_pulley.yaml", changed(("trajectory.z_end_m", -0.1)),
      "trajectory.z_end_m: expected a level below the head pulley (below -0.156 m), got -0.1"),
+    ("spoon_out_of_reach.yaml", changed(("spoon.centre_m", [3.0, -0.615])), None),
+    ("side_walls_above_radius.yaml", changed(("dem", {"side_wall_height_m": 0.7})),
+     "dem.side_wall_height_m: expected a height below the hood's radius (0.66 m), got 0.7"),
     ("hood_arc_too_short.yaml", changed(("hood.theta_start_deg", 0.5), ("chute_flow.hood_entry", DELETE)),
      "hood: expected an arc of at least 1 deg from theta_start_deg to theta_end_deg"),
     ("hood_wrong_direction.yaml", changed(("hood.theta_end_deg", 80)),
@@ -112,6 +115,8 @@ RECORDINGS = {
 RECORDING_MESSAGES = {
     "unknown_method.yaml": "trajectory.methods[1]: expected one of 'cema_1997', 'cema_6', 'mhea', 'goodyear', 'booth', "
                            "'dunlop', 'golka', 'golka_divergent', 'korzen' or 'korzen_drag', got 'newton'",
+    "spoon_out_of_reach.yaml": "spoon: the stream never meets the spoon's circle: the stream cannot reach the spoon; "
+                               "move it or give chute_flow.spoon_entry",
     "missing_recording.yaml": "recordings[0].file: file not found: {here}/recordings/none.csv",
     "recording_repeated_angle.yaml": "{here}/recordings/repeated_angle.csv: line 4, column theta_deg: angle 45 deg is "
                                      "given again (first on line 2): give each bin once",
