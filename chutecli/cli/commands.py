@@ -227,12 +227,13 @@ def _analyse(directory: Path, steady_from_s: float | None = None) -> None:
 @click.option("--run-dem", is_flag=True, help="Run DEM for every case into OUT/dem_<n> (LIGGGHTS), then compare.")
 @liggghts_option
 @np_option
+@timeout_option
 @click.option("--mu-e", "mu_e", multiple=True, type=click.FloatRange(0, 1.5, min_open=True),
               help="Add a Roberts variant with this constant equivalent friction (repeatable).")
 @overwrite_option
 @domain_errors
 def compare(cases: tuple[Path, ...], out: Path, dem_dirs: tuple[str, ...], run_dem: bool, liggghts: str | None,
-            n_procs: int, mu_e: tuple[float, ...], overwrite: bool) -> None:
+            n_procs: int, timeout_s: float | None, mu_e: tuple[float, ...], overwrite: bool) -> None:
     """Compare every method with the recordings of each case, in one HTML report.
 
     Per case and zone (hood, spoon, trajectory): Roberts (the case as written and each
@@ -261,7 +262,7 @@ def compare(cases: tuple[Path, ...], out: Path, dem_dirs: tuple[str, ...], run_d
     if run_dem:
         from chutecli.dem.engine import EngineProfile
 
-        profile = EngineProfile.find(liggghts, n_procs=n_procs)
+        profile = EngineProfile.find(liggghts, n_procs=n_procs, timeout_s=timeout_s)
     with output_folder(out, overwrite=overwrite) as folder:
         if profile is not None:
             dems = [_run_and_reduce(case, folder / f"dem_{i}", out / f"dem_{i}", profile)
@@ -315,12 +316,13 @@ def _run_and_reduce(case, directory: Path, shown: Path, profile):
                                                 "OUT/resolve (OUT is then rewritten around them).")
 @np_option
 @liggghts_option
+@timeout_option
 @overwrite_option
 @deprecated_engine_path
 @domain_errors
 def diagnose(cases: tuple[Path, ...], out: Path, dem_dirs: tuple[str, ...], effects: tuple[str, ...],
              confirm_dem: bool, resolve: bool, resolve_top: int, resolve_points: int, jobs: int, emit_jobs: bool,
-             collect: bool, n_procs: int, liggghts: str | None, overwrite: bool) -> None:
+             collect: bool, n_procs: int, liggghts: str | None, timeout_s: float | None, overwrite: bool) -> None:
     """Locate where simulation and recordings part, name the physics left out, fit it.
 
     Uses every zone and operating point the CASES' recordings cover, jointly: an error
@@ -369,7 +371,7 @@ def diagnose(cases: tuple[Path, ...], out: Path, dem_dirs: tuple[str, ...], effe
     if (confirm_dem or (resolve and not emit_jobs and not collect)):
         from chutecli.dem.engine import EngineProfile
 
-        profile = EngineProfile.find(liggghts, n_procs=n_procs)
+        profile = EngineProfile.find(liggghts, n_procs=n_procs, timeout_s=timeout_s)
 
     # --collect rewrites OUT around the runs an earlier --emit-jobs left in OUT/resolve
     with output_folder(out, overwrite=overwrite or collect, seed_from_existing=("resolve",) if collect else ()) as folder:

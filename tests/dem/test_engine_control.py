@@ -60,6 +60,19 @@ def test_the_watchdog_stops_an_engine_that_prints_nothing(tmp_path):
     assert manifest["failure"].endswith(f"logs kept in {out}")  # where it is, not the temporary folder it was made in
 
 
+@pytest.mark.parametrize("command", [
+    ["dem", "run", SMOKE], ["bench", "slump", CASES / "calibration" / "smoke_slump.yaml"],
+    ["calibrate", "slump", CASES / "calibration" / "smoke_slump.yaml", "--measured",
+     CASES / "calibration" / "uow_pellets_slump_measured.csv"],
+    ["sweep", SMOKE, "--vary", "material.restraint=0.5,0.6", "--model", "dem"], ["synth", SMOKE],
+    ["compare", SMOKE, "--run-dem"], ["diagnose", SMOKE, "--confirm-dem"],
+], ids=lambda c: " ".join(map(str, c[:2])).replace(str(CASES) + "/", ""))
+def test_every_engine_command_takes_the_same_timeout(command, tmp_path):
+    line = _one_line(_run(*command, "--out", tmp_path / "r", "--timeout", "nan"), 2)
+    assert "--timeout" in line and "expected a finite number of seconds > 0, got nan" in line
+    assert not (tmp_path / "r").exists()
+
+
 @pytest.mark.parametrize("value", ["nan", "-1", "0", "inf", "-inf"])
 def test_a_timeout_must_be_finite_and_positive(value, tmp_path):
     line = _one_line(_run("dem", "run", SMOKE, "--out", tmp_path / "r", "--timeout", value), 2)
