@@ -109,6 +109,7 @@ def test_diagnose_writes_nothing_when_it_fails_late(tmp_path, monkeypatch):
     line = _one_line(res, 1)
     assert line.startswith("Error: internal error: OSError: [Errno 28] No space left on device; details in ")
     assert not out.exists() and list(tmp_path.iterdir()) == []
+    Path(line.rsplit("details in ", 1)[1]).unlink()  # the temporary log this test made
 
 
 def test_an_unexpected_exception_is_an_internal_error_line_with_its_log(tmp_path, monkeypatch):
