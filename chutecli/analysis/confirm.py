@@ -49,10 +49,6 @@ def confirm_with_dem(d: Diagnosis, effect: str, value: float, out: Path,
     rows, notes = [], []
     for op in d.ops:
         overrides = spec.dem(op.case, value)
-        if effect == "stream_depth":
-            notes.append(f"{op.label}: stream depth has no DEM switch (DEM resolves the stream's depth itself); "
-                         "not confirmed by DEM")
-            continue
         before_dem = op.dem
         if before_dem is None:
             base_dir = out / f"dem_baseline_op{op.index}"
