@@ -24,6 +24,7 @@ from __future__ import annotations
 import json
 import os
 import re
+import resource
 import shutil
 import subprocess
 import sys
@@ -47,10 +48,19 @@ def thermo(screen: Path) -> np.ndarray:
     return np.array(rows)
 
 
+#: CPU seconds (user + system) of the children of the last :func:`timed` command.
+LAST_CPU_S = [0.0]
+
+
 def timed(cmd, cwd=None) -> float:
+    """Wall seconds of a command; its CPU seconds (with its children's) go to LAST_CPU_S."""
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     subprocess.run(cmd, cwd=cwd, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT)
-    return time.perf_counter() - t0
+    wall = time.perf_counter() - t0
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    LAST_CPU_S[0] = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    return wall
 
 
 def case_variant(tmp: Path, **dem) -> Path:
@@ -138,14 +148,20 @@ def main() -> None:
         case = case_variant(tmp)
         # wrapper overhead
         t_chute = timed(CHUTE + ["dem", "run", str(case), "--out", str(tmp / "w"), "--no-analyse"])
+        c_chute = LAST_CPU_S[0]
         subprocess.run(CHUTE + ["dem", "render", str(case), "--out", str(tmp / "h")], check=True)
         t_hand = timed(["stdbuf", "-o0", "-e0", engine, "-in", "in.transfer"], cwd=tmp / "h")
-        print(f"wrapper overhead: chute dem run {t_chute:.1f} s, engine by hand {t_hand:.1f} s, ratio {t_chute / t_hand:.3f}")
+        c_hand = LAST_CPU_S[0]
+        # CPU time as well: on a shared machine the wall-time ratio measures the neighbours too
+        print(f"wrapper overhead: chute dem run {t_chute:.1f} s wall / {c_chute:.1f} s CPU, engine by hand "
+              f"{t_hand:.1f} s wall / {c_hand:.1f} s CPU; ratio {t_chute / t_hand:.3f} wall, {c_chute / c_hand:.3f} CPU")
 
         # dump parsing
         from chutecli.dem.dumps import dump_files, iter_frames
 
-        files = dump_files(tmp / "w" / "dumps")
+        files = [f for f in dump_files(tmp / "w" / "dumps") if f.suffix == ".dump"]
+        if not files:  # the transfer deck writes binary dumps: parse the recorded text frames instead
+            files = sorted((ROOT / "tests" / "data" / "smoke_run").glob("particles_*.dump"))
         size = sum(f.stat().st_size for f in files)
         t0 = time.perf_counter()
         n_frames = sum(1 for f in files for _ in iter_frames(f))
