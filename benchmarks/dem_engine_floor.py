@@ -30,11 +30,12 @@ import numpy as np
 import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+from benchmarks.dem_bench import thermo  # noqa: E402  (the thermo reader of make bench)
+
 OUT = ROOT / "out" / "engine_floor"
 DEFAULT_CASE = ROOT / "cases" / "dem" / "uow_hood_table3_test2_cg1p5.yaml"
 CHUTE = [sys.executable, "-m", "chutecli", "-q"]
-# step time atoms f_ts[1..3] f_sink[1..2] cpu
-_THERMO = re.compile(r"^\s*(\d+)\s+([-+0-9.eE]+)\s+(\d+)\s+(?:[-+0-9.eE]+\s+){5}([-+0-9.eE]+)\s*$")
 
 
 def _sub(pattern: str, repl: str) -> Callable[[str], str]:
@@ -92,8 +93,7 @@ VARIANTS: dict[str, Callable[[str], str]] = {
 
 def particle_steps(screen: Path) -> tuple[float, float]:
     """(particle-timesteps, wall-clock seconds the engine's thermo reports) of a screen log."""
-    rows = np.array([tuple(float(g) for g in m.groups())
-                     for m in map(_THERMO.match, screen.read_text().splitlines()) if m])
+    rows = thermo(screen)  # (step, time, atoms, cpu) per thermo line
     steps = np.diff(rows[:, 0])
     atoms = 0.5 * (rows[1:, 2] + rows[:-1, 2])
     return float(np.sum(steps * atoms)), float(rows[-1, 3] - rows[0, 3])
