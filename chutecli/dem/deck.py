@@ -21,6 +21,7 @@ meaning of Chute Maven's parameter from its definition in the paper; LIGGGHTS'
 
 from __future__ import annotations
 
+import functools
 import math
 import re
 from dataclasses import dataclass
@@ -125,6 +126,7 @@ def deck_value(value: Any) -> str:
     return text
 
 
+@functools.lru_cache(maxsize=1)
 def environment() -> jinja2.Environment:
     loader = jinja2.FileSystemLoader(str(resources.files("chutecli.templates")))
     env = jinja2.Environment(
