@@ -153,6 +153,13 @@ def _sibling(out: Path, tag: str) -> Path:
     return Path(tempfile.mkdtemp(prefix=f".{out.name}.{tag}-", dir=out.absolute().parent))
 
 
+def _link_or_copy(src, dst) -> None:
+    try:
+        os.link(src, dst)
+    except OSError:  # a file system without hard links
+        shutil.copy2(src, dst)
+
+
 def failed_folder(out: Path) -> Path:
     """Where a failed run's folder is kept when ``out`` holds an earlier result: ``<out>.failed``."""
     return out.with_name(out.name + ".failed")
@@ -183,7 +190,7 @@ def keep_failed(new: Path, out: Path) -> Path:
 
 @contextlib.contextmanager
 def output_folder(out: Path, *, overwrite: bool, option: str = "--out", keep_on_engine_failure: bool = True,
-                  seed_from_existing: tuple[str, ...] = (),
+                  seed_from_existing: tuple[str, ...] = (), seed_by_link: bool = False,
                   on_kept: Optional[Callable[[Path, Path], None]] = None) -> Iterator[Path]:
     """Write a command's outputs into a sibling of ``out`` and swap it in only on success.
 
@@ -191,7 +198,9 @@ def output_folder(out: Path, *, overwrite: bool, option: str = "--out", keep_on_
     :class:`EngineError` (a run that failed) keeps what was written, with its logs, at
     ``out`` (nothing was there) or ``<out>.failed`` and says where in the error; any
     other error removes it.  ``seed_from_existing`` names entries of an existing ``out``
-    copied into the new folder first (a command that reuses earlier runs);
+    copied into the new folder first (a command that reuses earlier runs); with
+    ``seed_by_link`` files are hard-linked instead (large dumps are not copied; safe
+    because every writer here replaces a file rather than writing into it);
     ``on_kept(temporary, kept)`` mends what a kept folder says about where it was made.
 
     Raises
@@ -207,10 +216,11 @@ def output_folder(out: Path, *, overwrite: bool, option: str = "--out", keep_on_
     try:
         for name in seed_from_existing:
             src = out / name
+            copy = _link_or_copy if seed_by_link else shutil.copy2
             if src.is_dir():
-                shutil.copytree(src, new / name, symlinks=True)
+                shutil.copytree(src, new / name, symlinks=True, copy_function=copy)
             elif src.is_file():
-                shutil.copy2(src, new / name)
+                copy(src, new / name)
         yield new
     except EngineError as exc:
         if keep_on_engine_failure and holds_results(new):

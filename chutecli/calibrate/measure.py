@@ -316,7 +316,10 @@ def write_measurement(result: BenchMeasurement, directory: Optional[Path] = None
     from chutecli.io import write_csv, write_json
 
     directory = Path(directory or result.directory)
-    files = [write_json(directory / "bench.json", result.as_dict(), stamp=False)]
+    # bench.json lies in the run folder it describes: its own path is left out, it goes stale
+    # when the folder is moved (every run is built beside its final place and moved there)
+    stored = {k: v for k, v in result.as_dict().items() if k != "directory"}
+    files = [write_json(directory / "bench.json", stored, stamp=False)]
     if result.series is not None:
         files.append(write_csv(directory / "heap_series.csv", result.series))
     return files

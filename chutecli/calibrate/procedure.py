@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import math
 import re
-import shutil
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable, Literal, Optional, Sequence
@@ -306,11 +305,15 @@ class CalibrationResult:
     flags: list[str] = field(default_factory=list)
     calibrated_case: Optional[Path] = None
     wall_time_s: float = 0.0
+    folder: Optional[Path] = None  # where the outputs are written: run folders are stored relative to it
+
+    def _stored(self, directory: str | Path) -> str:
+        return relative_run_folder(directory, self.folder) if self.folder is not None else str(directory)
 
     def summary(self) -> dict:
         runs = {}
         for v, m in self.runs.items():
-            runs[f"{v:g}"] = {"directory": m.directory, "quantities": m.quantities, "flags": m.flags,
+            runs[f"{v:g}"] = {"directory": self._stored(m.directory), "quantities": m.quantities, "flags": m.flags,
                               "fill_mass_kg": m.fill_mass_kg, "wall_time_s": m.wall_time_s, **m.final}
         out = {
             "test": self.test,
@@ -332,14 +335,14 @@ class CalibrationResult:
             },
             "confirm": None,
             "flags": self.flags,
-            "calibrated_case": str(self.calibrated_case) if self.calibrated_case else None,
+            "calibrated_case": self.calibrated_case.name if self.calibrated_case else None,
             "wall_time_s": self.wall_time_s,
             "engine_wall_time_s": sum(m.wall_time_s or 0.0 for m in [*self.runs.values(), self.confirm] if m is not None),
         }
         if self.confirm is not None:
             out["confirm"] = {
                 "parameter": self.overall,
-                "directory": self.confirm.directory,
+                "directory": self._stored(self.confirm.directory),
                 "quantities": self.confirm.quantities,
                 "error_pct": self.confirm_errors_pct,
                 "average_error_pct": self.average_error_pct,
@@ -380,20 +383,39 @@ class CalibrationResult:
 
 
 CALIBRATION_OUTPUTS = ("calibration.json", "calibration.csv", "calibration.png")
+#: The calibration folder's entries that ``--reanalyse`` takes over from the earlier calibration.
+REUSED_ON_REANALYSE = ("runs",)
 
 
-def prepare_output(out: Path, case: Case, *, overwrite: bool) -> None:
+def check_output(out: Path, case: Case, *, overwrite: bool) -> None:
     """A calibration folder never silently replaces an earlier result (nor the input case)."""
     if case.source and Path(case.source).resolve().parent == out.resolve() and not overwrite:
         raise OutputExistsError(f"{out} holds the input case; choose a new --out")
     from chutecli.io import check_output_folder
 
     check_output_folder(out, overwrite=overwrite)  # the one rule: empty, a file, unwritable, holding results
-    if out.exists() and any(out.iterdir()):
-        for name in CALIBRATION_OUTPUTS:
-            (out / name).unlink(missing_ok=True)
-        shutil.rmtree(out / "runs", ignore_errors=True)
-    out.mkdir(parents=True, exist_ok=True)
+
+
+def relative_run_folder(directory: str | Path, folder: Path) -> str:
+    """A run folder as ``calibration.json`` stores it: relative to the calibration folder
+    (the calibration is built beside ``--out`` and moved, and may be moved again)."""
+    try:
+        return Path(directory).absolute().relative_to(Path(folder).absolute()).as_posix()
+    except ValueError:  # a run outside the calibration folder: only an absolute path finds it
+        return str(Path(directory).absolute())
+
+
+def run_folders(out: Path) -> dict[str, Path]:
+    """The run folders a calibration's ``calibration.json`` names (bracketing runs by their
+    value, the confirming run as ``confirm``), as paths.  Relative entries are read against
+    ``out``; the absolute ones that calibrations before this rule wrote are taken as they are."""
+    import json
+
+    summary = json.loads((Path(out) / "calibration.json").read_text(encoding="utf-8"))
+    entries = {k: r["directory"] for k, r in (summary.get("runs") or {}).items()}
+    if summary.get("confirm"):
+        entries["confirm"] = summary["confirm"]["directory"]
+    return {k: (Path(d) if Path(d).is_absolute() else Path(out) / d) for k, d in entries.items()}
 
 
 def _run_and_measure(case: Case, test: str, directory: Path, profile: Optional[EngineProfile],
@@ -416,14 +438,19 @@ def calibrate(case: Case, test: str, measured: MeasuredSet, out: Path, profile: 
               reanalyse: bool = False, say: Callable[[str], None] = lambda s: None) -> CalibrationResult:
     """Run the whole procedure (module docstring) and write its outputs into ``out``.
 
-    With ``reanalyse`` the bracketing runs already in ``out/runs`` are measured again
-    and the analysis redone (another measured file, other uncertainties, another fit)
-    without running the engine; the confirming run is reused when one exists at the
-    new value, else run (``profile`` needed) or skipped with ``confirm=False``.
-    """
-    import time
+    The outputs are built in a folder beside ``out`` and swapped in when the procedure
+    has finished (:func:`chutecli.io.output_folder`): a failed or interrupted calibration
+    leaves an earlier ``out`` whole (a failed engine run is kept in ``<out>.failed``).  A
+    calibration that ran but determined nothing is a result: it is swapped in, then
+    :class:`CalibrationError` is raised.
 
-    from chutecli.calibrate.plots import plot_calibration
+    With ``reanalyse`` the bracketing runs already in ``out/runs`` are measured again
+    (hard-linked into the new folder, not copied) and the analysis redone (another
+    measured file, other uncertainties, another fit) without running the engine; the
+    confirming run is reused when one exists at the new value, else run (``profile``
+    needed) or skipped with ``confirm=False``.
+    """
+    from chutecli.io import output_folder
 
     if test not in TESTS:
         raise ValueError(f"unknown bench test {test!r}")
@@ -431,29 +458,51 @@ def calibrate(case: Case, test: str, measured: MeasuredSet, out: Path, profile: 
     cases = {v: with_overrides(case, {parameter: v}) for v in vals}
     for c in cases.values():  # every deck renders (geometry, liners, time step) before anything runs
         render_bench_deck(c, test, n_procs=profile.n_procs)
-    missing = [q for q in QUANTITIES[test] if q not in measured.items]
-    runs_dir = out / "runs"
     if reanalyse:
         for v in vals:
-            if not (runs_dir / _slug(parameter, v) / "run.json").is_file():
-                raise OutputExistsError(f"--reanalyse: no run at {parameter} = {v:g} in {runs_dir}; "
+            if not (out / "runs" / _slug(parameter, v) / "run.json").is_file():
+                raise OutputExistsError(f"--reanalyse: no run at {parameter} = {v:g} in {out / 'runs'}; "
                                         "run the calibration without --reanalyse first")
-        for name in CALIBRATION_OUTPUTS:
-            (out / name).unlink(missing_ok=True)
     else:
-        prepare_output(out, case, overwrite=overwrite)
+        check_output(out, case, overwrite=overwrite)
+    with output_folder(out, overwrite=overwrite or reanalyse, seed_by_link=True,
+                       seed_from_existing=REUSED_ON_REANALYSE if reanalyse else ()) as folder:
+        result = _calibrate_into(folder, out, case, cases, test, measured, profile, parameter=parameter, vals=vals,
+                                 kind=kind, jobs=jobs, confirm=confirm, reanalyse=reanalyse, say=say)
+    for m in [*result.runs.values(), result.confirm]:  # they were measured in the folder now at out
+        if m is not None:
+            m.directory = str(out / relative_run_folder(m.directory, folder))
+    result.folder = out
+    if result.calibrated_case is not None:
+        result.calibrated_case = out / result.calibrated_case.name
+    if result.overall is None:
+        raise CalibrationError(f"no measured quantity determines {parameter} with the {test} test; "
+                               f"results in {out / 'calibration.json'}, no calibrated case written")
+    return result
+
+
+def _calibrate_into(folder: Path, out: Path, case: Case, cases: dict[float, Case], test: str, measured: MeasuredSet,
+                    profile: Optional[EngineProfile], *, parameter: str, vals: list[float], kind: FitKind, jobs: int,
+                    confirm: bool, reanalyse: bool, say: Callable[[str], None]) -> CalibrationResult:
+    """The procedure, writing into ``folder`` (swapped in at ``out`` afterwards; messages name ``out``)."""
+    import time
+
+    from chutecli.calibrate.plots import plot_calibration
+
+    missing = [q for q in QUANTITIES[test] if q not in measured.items]
+    runs_dir = folder / "runs"
     t0 = time.monotonic()
 
     def one(v: float) -> BenchMeasurement:
         verb = "measuring the run" if reanalyse else "running"
-        say(f"{verb} {test} with {parameter} = {v:g} in {runs_dir / _slug(parameter, v)}")
+        say(f"{verb} {test} with {parameter} = {v:g} in {out / 'runs' / _slug(parameter, v)}")
         m = _run_and_measure(cases[v], test, runs_dir / _slug(parameter, v), profile, reuse=reanalyse, cancel=cancel)
         say(f"  {parameter} = {v:g}: " + ", ".join(f"{k} {x:.4g}" for k, x in m.quantities.items()))
         return m
 
     cancel = Cancel()
-    runs = dict(zip(vals, run_parallel(one, vals, jobs, cancel, str(runs_dir))))
-    result = CalibrationResult(test, case, parameter, vals, measured, runs, [])
+    runs = dict(zip(vals, run_parallel(one, vals, jobs, cancel, str(out / "runs"))))
+    result = CalibrationResult(test, case, parameter, vals, measured, runs, [], folder=folder)
     if missing:
         result.flags.append(f"not measured, not used: {', '.join(missing)}")
     for item in measured:
@@ -463,12 +512,9 @@ def calibrate(case: Case, test: str, measured: MeasuredSet, out: Path, profile: 
         result.flags.extend(f"run at {v:g}: {f}" for f in m.flags)
     _combine_overall(result)
     if result.overall is not None and confirm:
-        _confirm(result, runs_dir, profile, reanalyse, say)
+        _confirm(result, runs_dir, profile, reanalyse, say, shown=out / "runs")
     result.wall_time_s = time.monotonic() - t0
-    _write_outputs(result, out, plot_calibration)
-    if result.overall is None:
-        raise CalibrationError(f"no measured quantity determines {parameter} with the {test} test; "
-                               f"results in {out / 'calibration.json'}, no calibrated case written")
+    _write_outputs(result, folder, plot_calibration, shown=out)
     return result
 
 
@@ -491,7 +537,7 @@ def _combine_overall(result: CalibrationResult) -> None:
 
 
 def _confirm(result: CalibrationResult, runs_dir: Path, profile: Optional[EngineProfile], reanalyse: bool,
-             say: Callable[[str], None]) -> None:
+             say: Callable[[str], None], shown: Path) -> None:
     """One more run at the overall value (reused when reanalysing and present): each quantity's
     error against its measurement and their average."""
     parameter = result.parameter
@@ -499,8 +545,8 @@ def _confirm(result: CalibrationResult, runs_dir: Path, profile: Optional[Engine
     directory = runs_dir / f"confirm_{_slug(parameter, result.overall)}"
     reuse = reanalyse and (directory / "run.json").is_file()
     if reanalyse and not reuse and profile is None:
-        raise OutputExistsError(f"--reanalyse: no confirming run at {parameter} = {result.overall:g} in {runs_dir}")
-    say(f"confirming run with {parameter} = {result.overall:g} in {directory}" + (" (reused)" if reuse else ""))
+        raise OutputExistsError(f"--reanalyse: no confirming run at {parameter} = {result.overall:g} in {shown}")
+    say(f"confirming run with {parameter} = {result.overall:g} in {shown / directory.name}" + (" (reused)" if reuse else ""))
     result.confirm = _run_and_measure(c, result.test, directory, profile, reuse=reuse)
     for q in result.quantities:
         sim = result.confirm.quantities.get(q.quantity)
@@ -511,7 +557,8 @@ def _confirm(result: CalibrationResult, runs_dir: Path, profile: Optional[Engine
     result.flags.extend(f"confirming run: {f}" for f in result.confirm.flags)
 
 
-def _write_outputs(result: CalibrationResult, out: Path, plot) -> None:
+def _write_outputs(result: CalibrationResult, out: Path, plot, shown: Path) -> None:
+    """The outputs, written into ``out``; ``shown`` is where they will be (named in the calibrated case)."""
     from chutecli.report.outputs import atomic_write, write_csv, write_json
 
     if result.overall is not None:
@@ -525,7 +572,7 @@ def _write_outputs(result: CalibrationResult, out: Path, plot) -> None:
                   f"{', '.join(f'{v:g}' for v in result.values)})")
         if result.average_error_pct is not None:
             header += f";\nconfirming run: average error {result.average_error_pct:.1f} %"
-        header += f".\nDetails: {out / 'calibration.json'}"
+        header += f".\nDetails: {shown / 'calibration.json'}"
         recordings_from = Path(result.case.source).parent if result.case.source else None
         result.calibrated_case = write_case(calibrated, path, header=header, recordings_from=recordings_from)
     write_json(out / "calibration.json", result.summary())

@@ -112,21 +112,24 @@ def test_ctrl_c_stops_every_parallel_run(tmp_path):
     proc = subprocess.Popen([sys.executable, "-m", "chutecli", "calibrate", "slump", str(long_case), "--measured", str(measured),
                              "--out", str(out), "--values", "0.5,1", "--jobs", "2"],
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    logs = [out / "runs" / r / "screen.log" for r in ("restraint_0.5", "restraint_1")]
+    # the calibration is built beside out (.out.new-*) and each run beside its own folder
+    running = [f"runs/.{r}.new-*/screen.log" for r in ("restraint_0.5", "restraint_1")]
     deadline = time.monotonic() + 60
-    while time.monotonic() < deadline and not all(p.exists() for p in logs):
+    while time.monotonic() < deadline and not all(list(tmp_path.glob(f".out.new-*/{p}")) for p in running):
         time.sleep(0.2)
     time.sleep(2.0)  # well into both runs
     proc.send_signal(signal.SIGINT)
     output, _ = proc.communicate(timeout=60)
     assert proc.returncode == 3, output
     assert "interrupted" in output and "Traceback" not in output
+    # out was new, so the interrupted calibration is kept there, each run with its logs
+    logs = [out / "runs" / r / "screen.log" for r in ("restraint_0.5", "restraint_1")]
     assert all("LIGGGHTS" in p.read_text() for p in logs)
     pids = subprocess.run(["pgrep", "-x", "liggghts"], capture_output=True, text=True).stdout.split()
     ours = []
     for pid in pids:
         try:
-            if os.path.realpath(f"/proc/{pid}/cwd").startswith(os.path.realpath(out)):
+            if os.path.realpath(f"/proc/{pid}/cwd").startswith(os.path.realpath(tmp_path)):
                 ours.append(pid)
         except OSError:
             pass

@@ -196,3 +196,84 @@ def test_collect_reports_missing_runs(tmp_path):
     assert res.exit_code == 3 and "5 of 5 run(s) failed" in res.output
     t = pd.read_csv(jobs / "sweep.csv")
     assert set(t.status) == {"missing"}
+
+
+# ---------------------------------------------------------------------------- calibrate's folder swap
+BENCH_RUNS = Path(__file__).resolve().parents[1] / "data" / "bench_runs"
+
+
+def _earlier_calibration(out: Path) -> dict[str, str]:
+    """An earlier calibration folder's files (what a failed new one must leave as they are)."""
+    (out / "runs" / "restraint_0").mkdir(parents=True)
+    files = {"calibration.json": '{"earlier": true}\n', "calibration.csv": "quantity\n",
+             "runs/restraint_0/screen.log": "earlier run\n"}
+    for name, text in files.items():
+        (out / name).write_text(text)
+    return files
+
+
+def test_failed_calibration_leaves_the_earlier_folder_whole(tmp_path):
+    """A real engine failure inside the calibration (the engine exits 1 at once: /bin/false
+    as --liggghts) with --overwrite: exit 3, the earlier OUT unchanged file for file, the
+    failed attempt kept in OUT.failed and the message saying so."""
+    out = tmp_path / "out"
+    out.mkdir()
+    files = _earlier_calibration(out)
+    res = run("calibrate", "slump", SLUMP, "--measured", MEASURED, "--out", out, "--overwrite", "--liggghts", "/bin/false")
+    line = one_line_error(res, 3)
+    assert f"{out}.failed" in line and "still holds the earlier result" in line
+    assert sorted(p.relative_to(out).as_posix() for p in out.rglob("*") if p.is_file()) == sorted(files)
+    assert all((out / name).read_text() == text for name, text in files.items())
+    assert (out.parent / "out.failed" / "runs").is_dir()
+    assert not list(tmp_path.glob(".out.*"))  # no temporary folder left beside OUT
+
+
+def test_reanalyse_reads_the_runs_in_out_and_stores_them_relative(tmp_path):
+    """--reanalyse over the recorded real slump run (the same run at both bracket values,
+    so no quantity can determine the parameter: a result, exit 1 as before): the new
+    calibration.json names its runs relative to OUT, the runs stay in OUT, the earlier
+    outputs are replaced, nothing is left beside OUT."""
+    from chutecli.calibrate.procedure import run_folders
+
+    out = tmp_path / "out"
+    for name in ("restraint_0", "restraint_1"):
+        shutil.copytree(BENCH_RUNS / "slump", out / "runs" / name)
+    (out / "calibration.json").write_text('{"earlier": true}\n')
+    res = run("calibrate", "slump", SLUMP, "--measured", MEASURED, "--out", out, "--reanalyse", "--no-confirm")
+    line = one_line_error(res, 1)
+    assert "no measured quantity determines material.restraint" in line
+    import json
+
+    s = json.loads((out / "calibration.json").read_text())
+    assert {k: r["directory"] for k, r in s["runs"].items()} == {"0": "runs/restraint_0", "1": "runs/restraint_1"}
+    assert run_folders(out) == {"0": out / "runs" / "restraint_0", "1": out / "runs" / "restraint_1"}
+    for name in ("restraint_0", "restraint_1"):
+        assert (out / "runs" / name / "bench.json").is_file()
+        assert sorted(p.name for p in (out / "runs" / name / "dumps").iterdir()) == \
+            sorted(p.name for p in (BENCH_RUNS / "slump" / "dumps").iterdir())
+    assert not list(tmp_path.glob(".out.*"))
+    # moved elsewhere, the folder still finds its runs
+    moved = tmp_path / "moved"
+    out.rename(moved)
+    assert all(p.is_dir() for p in run_folders(moved).values())
+
+
+def test_run_folders_reads_the_absolute_paths_of_older_calibrations(tmp_path):
+    import json
+
+    from chutecli.calibrate.procedure import run_folders
+
+    old = {"runs": {"0": {"directory": "/somewhere/out/runs/restraint_0"}},
+           "confirm": {"directory": "/somewhere/out/runs/confirm_restraint_0.5"}}
+    (tmp_path / "calibration.json").write_text(json.dumps(old))
+    assert run_folders(tmp_path) == {"0": Path("/somewhere/out/runs/restraint_0"),
+                                     "confirm": Path("/somewhere/out/runs/confirm_restraint_0.5")}
+
+
+def test_reanalyse_without_runs_is_refused_and_touches_nothing(tmp_path):
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "calibration.json").write_text("{}")
+    line = one_line_error(run("calibrate", "slump", SLUMP, "--measured", MEASURED, "--out", out, "--reanalyse"))
+    assert "--reanalyse: no run at material.restraint = 0" in line
+    assert (out / "calibration.json").read_text() == "{}" and not list(tmp_path.glob(".out.*"))
