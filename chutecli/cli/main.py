@@ -86,9 +86,23 @@ def domain_errors(func):
     return wrapper
 
 
+def _usage_line(exc: click.UsageError) -> ChuteClickException:
+    """A usage error as one line (what is wrong, and the help to read), its exit status kept (2)."""
+    where = exc.ctx.command_path if exc.ctx is not None else "chute"
+    return ChuteClickException(f"{_one_line(exc.format_message())} (see '{where} --help')", exit_code=exc.exit_code)
+
+
 class ChuteGroup(click.Group):
-    """The root group: errors outside a command's body (a bad option, an option's callback)
-    are one line too."""
+    """The root group: errors outside a command's body (a bad option, an option's callback,
+    a bad option of chute itself) are one line too."""
+
+    def parse_args(self, ctx, args):
+        try:
+            return super().parse_args(ctx, args)
+        except getattr(click.exceptions, "NoArgsIsHelpError", ()):  # bare `chute`: the help, as click shows it
+            raise
+        except click.UsageError as exc:  # `chute --bogus`: click's usage, hint and error would be three lines
+            raise _usage_line(exc) from None
 
     def invoke(self, ctx):
         try:
@@ -96,9 +110,7 @@ class ChuteGroup(click.Group):
         except ChuteError as exc:
             raise ChuteClickException(exc) from None
         except click.UsageError as exc:  # a bad option or argument of a command: one line, exit 2
-            where = exc.ctx.command_path if exc.ctx is not None else "chute"
-            raise ChuteClickException(f"{_one_line(exc.format_message())} (see '{where} --help')",
-                                      exit_code=exc.exit_code) from None
+            raise _usage_line(exc) from None
         except (click.exceptions.ClickException, click.exceptions.Exit, click.exceptions.Abort, KeyboardInterrupt):
             raise
         except Exception as exc:  # noqa: BLE001

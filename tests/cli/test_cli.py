@@ -35,6 +35,26 @@ def test_python_dash_m():
     assert res.stdout.startswith("chute, version")
 
 
+@pytest.mark.parametrize("args, words", [
+    (["--bogus"], "No such option '--bogus'"),
+    (["-v", "--bogus", "flow"], "No such option '--bogus'"),
+    (["nosuchcommand"], "No such command 'nosuchcommand'"),
+    (["flow", "--bogus"], "No such option '--bogus'"),
+])
+def test_usage_errors_at_the_root_are_one_line_exit_2(args, words):
+    """A bad option of chute itself or an unknown command reads like an error inside a
+    command: one line naming the fault and the help to read, exit status 2."""
+    res = run(*args)
+    assert res.exit_code == 2
+    lines = [line for line in res.output.splitlines() if line.strip()]
+    assert len(lines) == 1 and lines[0].startswith("Error: ") and words in lines[0], res.output
+    assert "--help')" in lines[0]
+
+
+def test_bare_chute_still_shows_the_help():
+    assert "Usage: " in run().output and "COMMAND" in run().output
+
+
 def test_check_valid_case():
     res = run("check", HOOD_5TPH)
     assert res.exit_code == 0
