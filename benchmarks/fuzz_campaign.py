@@ -232,6 +232,8 @@ def main(argv=None) -> int:
             except (yaml.YAMLError, ValueError):
                 continue
             done += 1
+            if done % 500 == 0:
+                print(f"{done} mutants, {time.perf_counter() - t0:.0f} s", file=sys.stderr, flush=True)
             notes = [name] + notes
             if campaign.run("check", [str(path)], notes) != 0:
                 continue
@@ -243,8 +245,6 @@ def main(argv=None) -> int:
             if args.slow_every and accepted % args.slow_every == 0:
                 campaign.run("compare", [str(path), "--out", f"{tmp}/out_cmp_{i}"], notes)
                 campaign.run("diagnose", [str(path), "--out", f"{tmp}/out_diag_{i}"], notes)
-            if (i + 1) % 500 == 0:
-                print(f"{i + 1} mutants, {time.perf_counter() - t0:.0f} s", file=sys.stderr, flush=True)
     elapsed = time.perf_counter() - t0
     print(f"mutants: {done} (seed {args.seed}), accepted by check: {accepted}, {elapsed:.0f} s wall; "
           f"commands on every {args.cli_every}-th accepted, compare/diagnose on every {args.slow_every or 'no'}-th")

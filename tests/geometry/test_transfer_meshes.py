@@ -23,6 +23,7 @@ import pytest
 import yaml
 from scipy.integrate import quad
 
+from chutecli.errors import CaseError
 from chutecli.geometry.mesh import read_stl_ascii, write_stl_ascii, write_vtk
 from chutecli.geometry.transfer import (
     MESH_NAME,
@@ -420,8 +421,15 @@ def test_domain_bounds_hold_every_mesh(hood_meshes):
 
 
 def test_side_wall_taller_than_radius_is_refused():
+    # The loader refuses it with the key (the spoon's radius is 0.5 m) ...
+    with pytest.raises(CaseError, match="below the spoon's radius") as info:
+        edited(HOOD, dem__side_wall_height_m=0.55)
+    assert info.value.key == "dem.side_wall_height_m"
+    # ... and the mesh builder still refuses a case built past the loader.
+    case = edited(HOOD)
+    tall = case.model_copy(update={"dem": case.dem.model_copy(update={"side_wall_height_m": 0.55})})
     with pytest.raises(ValueError, match="side_wall_height_m"):
-        transfer_meshes(edited(HOOD, dem__side_wall_height_m=0.55))
+        transfer_meshes(tall)
 
 
 # ----------------------------------------------------------------------------
