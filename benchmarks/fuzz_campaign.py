@@ -151,6 +151,8 @@ class Campaign:
         self.counts: Counter = Counter()
         self.sites: dict[str, list] = defaultdict(list)
         self.multiline: list[str] = []
+        #: Why the commands after check refused (check itself refuses most mutants by design).
+        self.refusals: Counter = Counter()
 
     def library(self, case_path: Path, mutant_notes: list[str]) -> None:
         """What ``flow`` and ``trajectory`` compute, without writing outputs."""
@@ -194,6 +196,8 @@ class Campaign:
         elif code == 2:
             self.counts[(command, "refused")] += 1
             message = [ln for ln in result.output.strip().splitlines() if ln.strip()]
+            if command != "check" and message:
+                self.refusals[(command, message[-1].split(": ", 2)[-1][:120])] += 1
             if len(message) != 1 and len(self.multiline) < 10:
                 self.multiline.append(f"{command} {mutant_notes}: {result.output[-400:]!r}")
         else:
@@ -256,6 +260,10 @@ def main(argv=None) -> int:
         print(f"\n=== {site} ({len(examples)} shown)")
         for command, notes, text in examples[:1]:
             print(f"  {command} {notes}\n{text}")
+    if campaign.refusals:
+        print("\nwhy commands after check refused:")
+        for (command, why), n in campaign.refusals.most_common(12):
+            print(f"  {command:10s} {n:5d}  {why}")
     if campaign.multiline:
         print("\nrefusals not on one line:")
         for m in campaign.multiline:
