@@ -45,7 +45,9 @@ def _script(path: Path, body: str) -> Path:
 
 def test_the_watchdog_stops_an_engine_that_prints_nothing(tmp_path):
     """A 1 s limit stops a silent 60 s process within the stop sequence's first step
-    (SIGINT, 5 s grace): under 6 s of wall time, where the old check waited for output."""
+    (SIGINT, 5 s grace): the engine's own wall time (start to stop, in the manifest) is under
+    6 s, where the old check waited for output; the command as a whole ends long before the
+    process's 60 s (its render time before the engine starts is not what is tested here)."""
     silent = _script(tmp_path / "silent_engine", "exec sleep 60")
     out = tmp_path / "run"
     t0 = time.monotonic()
@@ -53,9 +55,10 @@ def test_the_watchdog_stops_an_engine_that_prints_nothing(tmp_path):
     wall = time.monotonic() - t0
     line = _one_line(res, 3)
     assert "ran past its 1 s timeout and was stopped" in line
-    assert wall < 6.0, wall
     assert f"logs kept in {out}" in line
     manifest = json.loads((out / "run.json").read_text())
+    assert manifest["wall_time_s"] < 6.0, manifest["wall_time_s"]
+    assert wall < 30.0, wall
     assert manifest["status"] == "failed" and "timeout" in manifest["failure"]
     assert manifest["failure"].endswith(f"logs kept in {out}")  # where it is, not the temporary folder it was made in
 
