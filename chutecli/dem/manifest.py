@@ -57,7 +57,8 @@ class ArcRecord(BaseModel):
 
 
 class TableRecord(BaseModel):
-    """Tables a reduction of the run wrote: file name -> SHA-256, and the run they belong to."""
+    """Files a reduction of the run wrote: path in the run folder (``dem_velocity.csv``,
+    ``particles/particles_21540.vtk``) -> SHA-256, and the run they belong to."""
 
     run_id: str
     files: dict[str, str]
@@ -198,9 +199,11 @@ def with_run_id(manifest: RunManifest) -> RunManifest:
 
 
 def record_tables(directory: Path, manifest: RunManifest, files: list[Path]) -> RunManifest:
-    """Record ``files`` (written in ``directory``) as this run's tables in its manifest."""
+    """Record ``files`` (written in ``directory``, keyed by their path in it) as this run's in its manifest."""
     manifest = with_run_id(manifest)
-    record = TableRecord(run_id=manifest.run_id, files={p.name: file_sha256(p) for p in files})
+    directory = Path(directory)
+    record = TableRecord(run_id=manifest.run_id,
+                         files={Path(p).relative_to(directory).as_posix(): file_sha256(p) for p in files})
     manifest = manifest.model_copy(update={"tables": record})
     write_manifest(directory, manifest)
     return manifest

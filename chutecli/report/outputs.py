@@ -57,6 +57,7 @@ def write_dem_outputs(result) -> list[Path]:
     from chutecli.dem.dumps import dump_files, dump_step, iter_frames
 
     from chutecli.dem.manifest import read_manifest, record_tables, with_run_id
+    from chutecli.io import output_folder
 
     d = result.directory
     result.manifest = with_run_id(read_manifest(d))  # a legacy run gets its id before summary.json names it
@@ -64,15 +65,16 @@ def write_dem_outputs(result) -> list[Path]:
     env = result.envelope.to_frame() if result.envelope is not None else pd.DataFrame(columns=["x_m", "z_lower_m", "z_upper_m"])
     files.append(write_csv(d / "dem_trajectory.csv", env))
     files.append(write_json(d / "summary.json", result.summary()))
-    (d / "particles").mkdir(exist_ok=True)
-    tables = list(files)
     dt = result.manifest.timestep_s
     # Pick the steady frames by file name, so only the ten written are parsed again.
     steady = [p for p in dump_files(d / "dumps") if dump_step(p) * dt >= result.steady_from_s]
-    for path in steady[:: max(1, len(steady) // 10)]:
-        for frame in iter_frames(path):
-            files.append(write_particles_vtk(frame, d / "particles" / f"particles_{frame.timestep}.vtk"))
-    # Last: the manifest names these tables as this run's (readers check it), and a
-    # legacy manifest gets its run id now.
-    result.manifest = record_tables(d, result.manifest, tables)
+    # A fresh particles/ swapped in whole: no VTK of an earlier analysis (another steady
+    # window, another run) stays beside these, and a failure leaves the old folder as it was.
+    with output_folder(d / "particles", overwrite=True, keep_on_engine_failure=False) as particles:
+        written = [write_particles_vtk(frame, particles / f"particles_{frame.timestep}.vtk")
+                   for path in steady[:: max(1, len(steady) // 10)] for frame in iter_frames(path)]
+    files += [d / "particles" / p.name for p in written]
+    # Last: the manifest names these tables and particle files as this run's (readers
+    # check it), and a legacy manifest gets its run id now.
+    result.manifest = record_tables(d, result.manifest, files)
     return files

@@ -314,3 +314,29 @@ def test_count_is_what_the_docs_say():
     text = (ROOT / "docs" / "hardening-runs.md").read_text()
     classes = len(DAMAGED) + 2  # and the two zero-atom outcomes
     assert f"{classes} classes of damaged run" in text
+
+
+def test_a_new_analysis_replaces_the_particle_files_and_records_them(tmp_path):
+    """particles/ is rebuilt whole on every analysis: a VTK of an earlier analysis (here a
+    wider steady window) or one left by hand does not survive beside the new ones, and
+    run.json records each particle file with its SHA-256 under the run's id, as the tables."""
+    from chutecli.dem.manifest import check_tables, file_sha256, read_manifest
+    from chutecli.errors import RunError
+
+    d = _recorded(tmp_path / "run")
+    assert _analyse(d).exit_code == 0  # from 0.5 s: both recorded frames (0.60 s and 1.20 s)
+    wide = sorted(p.name for p in (d / "particles").iterdir())
+    (d / "particles" / "particles_1.vtk").write_text("left by hand\n")
+    res = CliRunner().invoke(cli, ["dem", "analyse", str(d), "--steady-from", "0.9"])  # the last frame only
+    assert res.exit_code == 0, res.output
+    narrow = sorted(p.name for p in (d / "particles").iterdir())
+    assert narrow and set(narrow) < set(wide)  # the later window keeps fewer frames; the others are gone
+    manifest = read_manifest(d)
+    recorded = {k: v for k, v in manifest.tables.files.items() if k.startswith("particles/")}
+    assert manifest.tables.run_id == manifest.run_id
+    assert recorded == {f"particles/{n}": file_sha256(d / "particles" / n) for n in narrow}
+    assert check_tables(d, manifest, tuple(recorded)) is None
+    (d / "particles" / narrow[0]).write_text("edited\n")
+    with pytest.raises(RunError, match="changed since run"):
+        check_tables(d, manifest, tuple(recorded))
+    assert not [p for p in d.iterdir() if p.name.startswith(".")]  # no temporary folder left
