@@ -38,7 +38,7 @@ import pandas as pd
 
 from chutecli.analysis.binning import bin_speeds
 from chutecli.constants import G
-from chutecli.dem.coarse_graining import analysis_lengths
+from chutecli.dem.coarse_graining import AnalysisLengths, analysis_lengths
 from chutecli.dem.dumps import DumpError, DumpFrame, read_series
 from chutecli.dem.manifest import RunManifest, read_manifest
 from chutecli.errors import EngineError, RunError
@@ -55,6 +55,24 @@ ENVELOPE_PERCENTILES = (1.0, 99.0)
 LAUNCH_WINDOW_M = 0.05
 #: A run whose lost mass exceeds this share of the inserted mass is flagged.
 LOST_TOLERANCE = 0.01
+#: Fewest frames in which a steady window can be found from the flow.
+MIN_FRAMES_FOR_STEADY_WINDOW = 4
+#: A hoodless run's flow is measured through the level this far below the pulley's bottom [m].
+LEVEL_BELOW_PULLEY_M = 0.3
+#: A steady flow further than this share from the feed rate is flagged.
+FEED_MISMATCH_SHARE = 0.1
+#: A given-window series whose first frame is later than this many dump intervals did not start with the run.
+LATE_START_DUMP_INTERVALS = 1.5
+#: The liner zone reaches this far past the arc's ends [deg] (half a 5 deg bin).
+ARC_MARGIN_DEG = 2.5
+#: The free stream ends at this percentile of the x where particles first meet a surface.
+FIRST_CONTACT_PERCENTILE = 10
+#: Envelope bins are this many particle diameters wide, and at least ENVELOPE_MIN_BIN_M [m].
+ENVELOPE_BIN_DIAMETERS = 2
+ENVELOPE_MIN_BIN_M = 0.01
+#: Fewest free-stream points for an envelope, and per bin for its percentiles.
+ENVELOPE_MIN_POINTS = 20
+ENVELOPE_MIN_BIN_POINTS = 10
 #: Dump columns the reduction reads.
 REQUIRED_COLUMNS = ("id", "x", "y", "z", "vx", "vz", "mass")
 
@@ -156,7 +174,7 @@ def _zone_layer(frame: DumpFrame, arc: dict, kind: str, layer_m: float):
     r = np.hypot(x - cx, z - cz)
     theta = arc_theta(kind, (cx, cz), x, z)
     lo, hi = sorted((arc["theta_start_deg"], arc["theta_end_deg"]))
-    inside = (r <= arc["radius_m"]) & (theta >= lo - 2.5) & (theta <= hi + 2.5) & (np.abs(frame["y"]) <= arc["width_m"] / 2)
+    inside = (r <= arc["radius_m"]) & (theta >= lo - ARC_MARGIN_DEG) & (theta <= hi + ARC_MARGIN_DEG) & (np.abs(frame["y"]) <= arc["width_m"] / 2)
     layer = inside & (arc["radius_m"] - r <= layer_m)
     return theta, layer, inside, r
 
@@ -181,6 +199,55 @@ def _arc_flows(a: DumpFrame, b: DumpFrame, arcs: dict, sections: list[str], z_le
     return out
 
 
+@dataclass
+class _RunFrame:
+    """What the two passes need to know of a run: its manifest and the places they measure at."""
+    directory: Path
+    manifest: RunManifest
+    timestep_s: float
+    lengths: AnalysisLengths
+    arcs: dict[str, dict]
+    #: The sections the flow is measured through: each arc's middle, or the level below the pulley.
+    sections: list[str]
+    level_z_m: float
+    tangent_x_m: float
+
+    @property
+    def dumps(self) -> Path:
+        return self.directory / "dumps"
+
+
+@dataclass
+class _FlowSeries:
+    """Pass 1: frame times [s], mass flow [kg/s] through each section, the mass in the last frame [kg]."""
+    times_s: np.ndarray
+    flows_kgs: dict[str, np.ndarray]
+    last_mass_kg: float
+
+
+@dataclass
+class _Window:
+    start_s: float
+    end_s: float
+    flow_kgs: np.ndarray  # the flow reported with the result (through the first section)
+
+
+@dataclass
+class _LayerPass:
+    """Pass 2, as the frames come: liner-layer samples per zone, free-stream points, launch sums."""
+    thetas: dict[str, list]
+    speeds: dict[str, list]
+    ids: dict[str, list]
+    times: dict[str, list]
+    first_contact_x: list = field(default_factory=list)
+    free_x: list = field(default_factory=list)
+    free_z: list = field(default_factory=list)
+    free_id: list = field(default_factory=list)
+    free_t: list = field(default_factory=list)
+    launch_sum: np.ndarray = field(default_factory=lambda: np.zeros(3))  # sum of vx, sum of vz, count
+    frames_used: int = 0
+
+
 def reduce_run(directory: str | Path, *, steady_from_s: Optional[float] = None,
                layer_depth_m: Optional[float] = None) -> DemResult:
     """Read a run's dumps and reduce them (see the module docstring).
@@ -199,101 +266,127 @@ def reduce_run(directory: str | Path, *, steady_from_s: Optional[float] = None,
         Another depth is one of the definitions recordings cannot pin down
         (benchmarks/structural_uncertainty.py).
     """
-    directory = Path(directory)
+    run = _run_frame(Path(directory))
+    series = _flow_pass(run)
+    _check_frame_count(run, series, steady_from_s)
+    warnings: list[str] = []
+    if steady_from_s is None:
+        window = _found_window(run, series, warnings)
+    else:
+        window = _given_window(run, series, steady_from_s, warnings)
+    layers = _layer_pass(run, window.start_s, layer_depth_m or run.lengths.layer_m)
+    tables, layer_samples = _liner_tables(run, layers, warnings)
+    envelope, free_points = _free_stream(run, layers)
+    balance = _mass_balance(run.manifest, series.last_mass_kg, warnings)
+    return DemResult(run.directory, run.manifest, series.times_s, window.flow_kgs, window.start_s, window.end_s,
+                     tables, envelope, balance, layers.frames_used, warnings, launch=_launch(run.manifest, layers),
+                     layer_samples=layer_samples, free_points=free_points)
+
+
+def _run_frame(directory: Path) -> _RunFrame:
+    """The run's manifest (a failed run is an error) and the lengths and places measured at."""
     manifest = read_manifest(directory, kind="transfer")
     if manifest.status == "failed":
         raise RunError(directory / "run.json", f"the run failed ({manifest.failure}): nothing to analyse")
-    dt = manifest.timestep_s
     d_parcel = float(max(manifest.particle_diameters_m))
     # runs recorded before coarse-graining have no physical diameters: their parcels are the particles
     lengths = analysis_lengths(float(max(manifest.physical_particle_diameters_m or [d_parcel])), d_parcel)
-    d = lengths.physical_diameter_m
     arcs = {kind: arc.model_dump() for kind, arc in manifest.arcs.items()}
+    beta = math.radians(manifest.inclination_deg)
+    return _RunFrame(directory=directory, manifest=manifest, timestep_s=manifest.timestep_s, lengths=lengths,
+                     arcs=arcs, sections=list(arcs) or ["level"],
+                     level_z_m=-LEVEL_BELOW_PULLEY_M - manifest.belt_radius_m,
+                     tangent_x_m=-manifest.belt_radius_m * math.sin(beta))
 
-    # --- pass 1: flow through each arc's middle (or a level below the pulley), particles
-    # crossing it between frames; steady once every one of them has levelled off
-    sections = list(arcs) or ["level"]
-    z_level = -0.3 - manifest.belt_radius_m
+
+def _flow_pass(run: _RunFrame) -> _FlowSeries:
+    """Pass 1: the flow through each section, from the particles crossing it between frames."""
     time_list: list[float] = []
-    flow_lists: dict[str, list[float]] = {name: [] for name in sections}
+    flow_lists: dict[str, list[float]] = {name: [] for name in run.sections}
     previous: Optional[DumpFrame] = None
     last_mass = 0.0
-    for frame in read_series(directory / "dumps"):
+    for frame in read_series(run.dumps):
         _check_frame(frame)
-        time_list.append(frame.timestep * dt)
-        crossed = (_arc_flows(previous, frame, arcs, sections, z_level) if previous is not None
-                   else dict.fromkeys(sections, 0.0))
-        for name in sections:
+        time_list.append(frame.timestep * run.timestep_s)
+        crossed = (_arc_flows(previous, frame, run.arcs, run.sections, run.level_z_m) if previous is not None
+                   else dict.fromkeys(run.sections, 0.0))
+        for name in run.sections:
             span = time_list[-1] - time_list[-2] if len(time_list) > 1 else 1.0
             flow_lists[name].append(crossed[name] / span)
         last_mass = float(np.sum(frame["mass"])) if frame.n_atoms else 0.0
-        previous = frame
-    del previous
-    times = np.array(time_list)
-    if times.size < (4 if steady_from_s is None else 1):
-        raise RunError(directory / "dumps", f"{times.size} dump frame(s); a run needs "
-                       f"{'4 or more' if steady_from_s is None else 'one or more'} to be analysed")
-    flows = {name: np.array(v) for name, v in flow_lists.items()}
-    flow_zone = sections[0]
-    warnings: list[str] = []
-    if steady_from_s is None:
-        t0, plateaus = 0.0, {}
-        for name in sections:
-            try:
-                start, t1, plateaus[name] = steady_window(times, flows[name])
-            except ValueError as exc:
-                where = f"the {name}" if name != "level" else f"z = {z_level:.2f} m"
-                raise EngineError(f"{directory}: the stream never reaches a steady flow through {where} ({exc}); "
-                                  "run longer (dem.duration_s) or check the geometry") from None
-            t0 = max(t0, start)
-        flow, plateau = flows[flow_zone], plateaus[flow_zone]
-        feed = manifest.mass_flow_kgs
-        if feed and abs(plateau - feed) > 0.1 * feed:
-            warnings.append(f"steady flow through the {flow_zone} is {plateau:.3f} kg/s against a feed of {feed:.3f} kg/s")
-    else:
-        if not np.any(times >= steady_from_s):
-            raise EngineError(f"{directory}: no dump frame at or after the given steady start {steady_from_s:g} s "
-                              f"(the last is at {times[-1]:g} s)")
-        t0, t1, flow = float(steady_from_s), float(times[-1]), flows[flow_zone]
-        warnings.append(f"steady window given from {t0:g} s, not found from the flow")
-        interval = float(manifest.dump_every) * dt
-        if interval > 0 and times[0] > 1.5 * interval:
-            # Who has touched a surface is known only from the frames seen: without the
-            # run's start, strays that left the hood earlier pass for free stream.
-            warnings.append(f"the dump series starts at {times[0]:.3g} s, not at the run's start: particles that met "
-                            "a surface before it count as free stream, so the envelope is not to be trusted")
+        previous = frame  # only the previous frame is held: the series streams
+    return _FlowSeries(np.array(time_list), {name: np.array(v) for name, v in flow_lists.items()}, last_mass)
 
-    # --- liner layers and the free stream, over the steady window
-    thetas: dict[str, list] = {k: [] for k in arcs}
-    speeds: dict[str, list] = {k: [] for k in arcs}
-    layer_ids: dict[str, list] = {k: [] for k in arcs}
-    layer_t: dict[str, list] = {k: [] for k in arcs}
+
+def _check_frame_count(run: _RunFrame, series: _FlowSeries, steady_from_s: Optional[float]) -> None:
+    needed = MIN_FRAMES_FOR_STEADY_WINDOW if steady_from_s is None else 1
+    if series.times_s.size < needed:
+        raise RunError(run.dumps, f"{series.times_s.size} dump frame(s); a run needs "
+                       f"{f'{needed} or more' if steady_from_s is None else 'one or more'} to be analysed")
+
+
+def _found_window(run: _RunFrame, series: _FlowSeries, warnings: list[str]) -> _Window:
+    """The steady window from the flow: it starts once every section has levelled off."""
+    t0, plateaus = 0.0, {}
+    for name in run.sections:
+        try:
+            start, t1, plateaus[name] = steady_window(series.times_s, series.flows_kgs[name])
+        except ValueError as exc:
+            where = f"the {name}" if name != "level" else f"z = {run.level_z_m:.2f} m"
+            raise EngineError(f"{run.directory}: the stream never reaches a steady flow through {where} ({exc}); "
+                              "run longer (dem.duration_s) or check the geometry") from None
+        t0 = max(t0, start)
+    flow_zone = run.sections[0]
+    plateau, feed = plateaus[flow_zone], run.manifest.mass_flow_kgs
+    if feed and abs(plateau - feed) > FEED_MISMATCH_SHARE * feed:
+        warnings.append(f"steady flow through the {flow_zone} is {plateau:.3f} kg/s against a feed of {feed:.3f} kg/s")
+    return _Window(t0, t1, series.flows_kgs[flow_zone])
+
+
+def _given_window(run: _RunFrame, series: _FlowSeries, steady_from_s: float, warnings: list[str]) -> _Window:
+    """The steady window from the caller's start to the last frame."""
+    times = series.times_s
+    if not np.any(times >= steady_from_s):
+        raise EngineError(f"{run.directory}: no dump frame at or after the given steady start {steady_from_s:g} s "
+                          f"(the last is at {times[-1]:g} s)")
+    window = _Window(float(steady_from_s), float(times[-1]), series.flows_kgs[run.sections[0]])
+    warnings.append(f"steady window given from {window.start_s:g} s, not found from the flow")
+    interval = float(run.manifest.dump_every) * run.timestep_s
+    if interval > 0 and times[0] > LATE_START_DUMP_INTERVALS * interval:
+        # Who has touched a surface is known only from the frames seen: without the
+        # run's start, strays that left the hood earlier pass for free stream.
+        warnings.append(f"the dump series starts at {times[0]:.3g} s, not at the run's start: particles that met "
+                        "a surface before it count as free stream, so the envelope is not to be trusted")
+    return window
+
+
+def _layer_pass(run: _RunFrame, t0: float, layer_m: float) -> _LayerPass:
+    """Pass 2: the liner layers and the free stream over the steady window, one frame at a time.
+
+    Every frame is read (from the run's start) to follow who has touched a surface; only
+    those at or after ``t0`` give samples."""
+    arcs, lengths = run.arcs, run.lengths
+    acc = _LayerPass({k: [] for k in arcs}, {k: [] for k in arcs}, {k: [] for k in arcs}, {k: [] for k in arcs})
     touched = np.array([], dtype=float)  # ids that have met a surface, sorted
-    first_contact_x: list = []
-    env_x, env_z, env_id, env_t = [], [], [], []
-    beta = math.radians(manifest.inclination_deg)
-    x_tangent = -manifest.belt_radius_m * math.sin(beta)
-    used = 0
-    receiving_z = manifest.receiving_surface_z_m
-    launch_sum = np.zeros(3)  # sum of vx, sum of vz, count
-    # --- pass 2: liner layers and the free stream, one frame at a time
-    for f in read_series(directory / "dumps"):
-        t = f.timestep * dt
+    receiving_z = run.manifest.receiving_surface_z_m
+    free_from_x = run.tangent_x_m + lengths.physical_diameter_m
+    for f in read_series(run.dumps):
+        t = f.timestep * run.timestep_s
         ids = f["id"]
         near = np.zeros(ids.size, dtype=bool)
         for kind, arc in arcs.items():
-            theta, layer, inside, r = _zone_layer(f, arc, kind, layer_depth_m or lengths.layer_m)
+            theta, layer, inside, r = _zone_layer(f, arc, kind, layer_m)
             near |= inside & (arc["radius_m"] - r <= lengths.near_m)
             if t >= t0:
                 speed = np.hypot(f["vx"], f["vz"])[layer]
-                thetas[kind].append(theta[layer])
-                speeds[kind].append(speed)
-                layer_ids[kind].append(ids[layer])
-                layer_t[kind].append(np.full(speed.size, t))
+                acc.thetas[kind].append(theta[layer])
+                acc.speeds[kind].append(speed)
+                acc.ids[kind].append(ids[layer])
+                acc.times[kind].append(np.full(speed.size, t))
         was_touched = np.isin(ids, touched, assume_unique=True)
         if arcs and near.any():
             fresh = near & ~was_touched
-            first_contact_x.append(f["x"][fresh])
+            acc.first_contact_x.append(f["x"][fresh])
             touched = np.union1d(touched, ids[fresh])
             was_touched |= fresh
         if receiving_z is not None:
@@ -303,60 +396,75 @@ def reduce_run(directory: str | Path, *, steady_from_s: Optional[float] = None,
             landed = (f["z"] <= receiving_z + lengths.near_m) & ~was_touched
             if not arcs:
                 # a hoodless run's stream ends where it lands, as a transfer's ends at the hood
-                first_contact_x.append(f["x"][landed])
+                acc.first_contact_x.append(f["x"][landed])
             touched = np.union1d(touched, ids[landed])
             was_touched |= landed
         if t >= t0:
-            used += 1
-            free = (f["x"] > x_tangent + d) & ~was_touched
-            env_x.append(f["x"][free])
-            env_z.append(f["z"][free])
-            env_id.append(ids[free])
-            env_t.append(np.full(env_x[-1].size, t))
-            launching = free & (f["x"] <= x_tangent + d + LAUNCH_WINDOW_M) & (f["vx"] > 0)
+            acc.frames_used += 1
+            free = (f["x"] > free_from_x) & ~was_touched
+            acc.free_x.append(f["x"][free])
+            acc.free_z.append(f["z"][free])
+            acc.free_id.append(ids[free])
+            acc.free_t.append(np.full(acc.free_x[-1].size, t))
+            launching = free & (f["x"] <= free_from_x + LAUNCH_WINDOW_M) & (f["vx"] > 0)
             vx_l = f["vx"][launching]
             # back to the tangent point along the free flight: gravity has taken g (x - x_t) / v_x off v_z
-            vz_l = f["vz"][launching] + G * (f["x"][launching] - x_tangent) / vx_l
-            launch_sum += np.array([vx_l.sum(), vz_l.sum(), launching.sum()])
+            vz_l = f["vz"][launching] + G * (f["x"][launching] - run.tangent_x_m) / vx_l
+            acc.launch_sum += np.array([vx_l.sum(), vz_l.sum(), launching.sum()])
+    return acc
 
+
+def _liner_tables(run: _RunFrame, layers: _LayerPass,
+                  warnings: list[str]) -> tuple[dict[str, VelocityTable], dict[str, pd.DataFrame]]:
+    """Per zone, the binned velocity table and the samples behind it."""
     tables, layer_samples = {}, {}
-    for kind, arc in arcs.items():
-        th = np.concatenate(thetas[kind]) if thetas[kind] else np.array([])
-        sp = np.concatenate(speeds[kind]) if speeds[kind] else np.array([])
+    for kind, arc in run.arcs.items():
+        th = np.concatenate(layers.thetas[kind]) if layers.thetas[kind] else np.array([])
+        sp = np.concatenate(layers.speeds[kind]) if layers.speeds[kind] else np.array([])
         tables[kind] = bin_speeds(kind, th, sp, theta_range_deg=(arc["theta_start_deg"], arc["theta_end_deg"]),
-                                  source=str(directory))
+                                  source=str(run.directory))
         layer_samples[kind] = pd.DataFrame({
-            "id": _ints(layer_ids[kind]), "t_s": _floats(layer_t[kind]), "theta_deg": th, "speed_mps": sp})
+            "id": _ints(layers.ids[kind]), "t_s": _floats(layers.times[kind]), "theta_deg": th, "speed_mps": sp})
         if th.size == 0:
             warnings.append(f"no particles rode the {kind} in the steady window")
-    ex = np.concatenate(env_x) if env_x else np.array([])
-    ez = np.concatenate(env_z) if env_z else np.array([])
-    eid, et = _ints(env_id), _floats(env_t)
-    if first_contact_x:
+    return tables, layer_samples
+
+
+def _free_stream(run: _RunFrame, layers: _LayerPass) -> tuple[Optional[Envelope], pd.DataFrame]:
+    """The envelope of the free stream upstream of its first contact, and the points it is taken from."""
+    ex = np.concatenate(layers.free_x) if layers.free_x else np.array([])
+    ez = np.concatenate(layers.free_z) if layers.free_z else np.array([])
+    eid, et = _ints(layers.free_id), _floats(layers.free_t)
+    if layers.first_contact_x:
         # The free stream ends where it meets the first surface: strays that fall clear
         # of the hood (or bounce off it unseen) would otherwise widen the envelope.
-        x_cut = float(np.percentile(np.concatenate(first_contact_x), 10))
+        x_cut = float(np.percentile(np.concatenate(layers.first_contact_x), FIRST_CONTACT_PERCENTILE))
         keep = ex < x_cut
         ez, ex, eid, et = ez[keep], ex[keep], eid[keep], et[keep]
-    envelope = _envelope(ex, ez, d, str(directory), edge_offset_m=lengths.edge_offset_m)
-    free_points = pd.DataFrame({"id": eid, "t_s": et, "x_m": ex, "z_m": ez})
+    envelope = _envelope(ex, ez, run.lengths.physical_diameter_m, str(run.directory),
+                         edge_offset_m=run.lengths.edge_offset_m)
+    return envelope, pd.DataFrame({"id": eid, "t_s": et, "x_m": ex, "z_m": ez})
 
-    in_domain = last_mass
+
+def _mass_balance(manifest: RunManifest, in_domain_kg: float, warnings: list[str]) -> dict:
+    """Inserted, in the domain (the last frame), delivered to the sink and lost [kg]."""
     inserted = float(manifest.inserted_kg or 0.0)
     delivered = float(manifest.delivered_kg or 0.0)
-    lost = inserted - in_domain - delivered
-    balance = {"inserted_kg": inserted, "in_domain_kg": in_domain, "delivered_kg": delivered, "lost_kg": lost,
-               "lost_share": lost / inserted if inserted > 0 else None}
+    lost = inserted - in_domain_kg - delivered
     if inserted > 0 and lost > LOST_TOLERANCE * inserted:
         warnings.append(f"{lost:.3f} kg ({100 * lost / inserted:.1f} %) of the inserted mass left the domain "
                         "outside the sink: particles lost")
-    launch = None
-    if launch_sum[2] > 0:
-        vx, vz = launch_sum[:2] / launch_sum[2]
-        launch = {"angle_deg": math.degrees(math.atan2(vz, vx)), "speed_mps": math.hypot(vx, vz),
-                  "samples": int(launch_sum[2]), "belt_inclination_deg": float(manifest.inclination_deg)}
-    return DemResult(directory, manifest, times, flow, t0, t1, tables, envelope, balance, used, warnings, launch=launch,
-                     layer_samples=layer_samples, free_points=free_points)
+    return {"inserted_kg": inserted, "in_domain_kg": in_domain_kg, "delivered_kg": delivered, "lost_kg": lost,
+            "lost_share": lost / inserted if inserted > 0 else None}
+
+
+def _launch(manifest: RunManifest, layers: _LayerPass) -> Optional[dict]:
+    """The mean launch velocity of the free stream (DemResult.launch); None without samples."""
+    if not layers.launch_sum[2] > 0:
+        return None
+    vx, vz = layers.launch_sum[:2] / layers.launch_sum[2]
+    return {"angle_deg": math.degrees(math.atan2(vz, vx)), "speed_mps": math.hypot(vx, vz),
+            "samples": int(layers.launch_sum[2]), "belt_inclination_deg": float(manifest.inclination_deg)}
 
 
 def _check_frame(frame: DumpFrame) -> None:
@@ -378,19 +486,19 @@ def _floats(parts: list) -> np.ndarray:
 
 
 def _envelope(x: np.ndarray, z: np.ndarray, d: float, source: str, *, edge_offset_m: float = 0.0) -> Optional[Envelope]:
-    """Lower and upper limit of the stream per x bin of 2 d (at least 10 mm).
+    """Lower and upper limit of the stream per x bin of ENVELOPE_BIN_DIAMETERS d (at least ENVELOPE_MIN_BIN_M).
 
     ``edge_offset_m`` moves each limit outwards: the outermost physical particle's
     centre lies that much further out than the centre of the parcel standing for it."""
-    if x.size < 20:
+    if x.size < ENVELOPE_MIN_POINTS:
         return None
-    width = max(2 * d, 0.01)
+    width = max(ENVELOPE_BIN_DIAMETERS * d, ENVELOPE_MIN_BIN_M)
     edges = np.arange(np.floor(x.min() / width) * width, x.max() + width, width)
     idx = np.digitize(x, edges) - 1
     xs, lo, hi = [], [], []
     for i in np.unique(idx):
         zz = z[idx == i]
-        if zz.size < 10:  # too few samples for a percentile
+        if zz.size < ENVELOPE_MIN_BIN_POINTS:  # too few samples for a percentile
             continue
         xs.append(0.5 * (edges[i] + edges[i + 1]))
         lo.append(np.percentile(zz, ENVELOPE_PERCENTILES[0]) - edge_offset_m)
