@@ -217,7 +217,13 @@ def main(argv=None) -> int:
     parser.add_argument("--slow-every", type=int, default=0,
                         help="also run compare and diagnose on every N-th mutant that check accepts (0: never)")
     parser.add_argument("--time-limit", type=float, default=0, help="stop after this many seconds (0: no limit)")
+    parser.add_argument("--shard", default="0/1", metavar="K/N",
+                        help="take only the mutants whose number is K modulo N (every shard makes the same "
+                             "mutants from --seed, so N processes with K = 0..N-1 share one campaign)")
     args = parser.parse_args(argv)
+    shard, n_shards = (int(v) for v in args.shard.split("/"))
+    if not 0 <= shard < n_shards:
+        parser.error("--shard K/N needs 0 <= K < N")
     rng = random.Random(args.seed)
     seeds = {name: yaml.safe_load((ROOT / name).read_text()) for name in SEED_CASES}
     t0 = time.perf_counter()
@@ -230,6 +236,8 @@ def main(argv=None) -> int:
                 break
             name = rng.choice(SEED_CASES)
             mutant, notes = mutate(_absolute_recordings(copy.deepcopy(seeds[name]), ROOT / name), rng)
+            if i % n_shards != shard:
+                continue
             path = Path(tmp) / f"m{i}.yaml"
             try:
                 path.write_text(yaml.safe_dump(mutant, allow_unicode=True))
@@ -250,7 +258,7 @@ def main(argv=None) -> int:
                 campaign.run("compare", [str(path), "--out", f"{tmp}/out_cmp_{i}"], notes)
                 campaign.run("diagnose", [str(path), "--out", f"{tmp}/out_diag_{i}"], notes)
     elapsed = time.perf_counter() - t0
-    print(f"mutants: {done} (seed {args.seed}), accepted by check: {accepted}, {elapsed:.0f} s wall; "
+    print(f"mutants: {done} (seed {args.seed}, shard {args.shard}), accepted by check: {accepted}, {elapsed:.0f} s wall; "
           f"commands on every {args.cli_every}-th accepted, compare/diagnose on every {args.slow_every or 'no'}-th")
     for (command, outcome), n in sorted(campaign.counts.items()):
         print(f"  {command:10s} {outcome:8s} {n}")
