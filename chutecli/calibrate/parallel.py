@@ -1,6 +1,6 @@
-"""Independent engine runs at once, stoppable with Ctrl-C.
+"""Independent engine runs at once, stoppable with Ctrl-C or SIGTERM.
 
-Only the main thread sees Ctrl-C; a LIGGGHTS run in a worker thread would go on to its
+Only the main thread sees Ctrl-C (and SIGTERM, which it turns into the same interrupt); a LIGGGHTS run in a worker thread would go on to its
 end.  Each run gets :meth:`Cancel.check` as its progress callback, which the engine
 wrapper calls on every thermo line: once Ctrl-C has set the flag it raises
 ``KeyboardInterrupt`` inside the worker, and the wrapper stops its engine (SIGINT,
@@ -13,6 +13,7 @@ import threading
 from concurrent.futures import ThreadPoolExecutor, wait
 from typing import Callable, Iterable, TypeVar
 
+from chutecli.dem.engine import terminate_as_interrupt
 from chutecli.errors import EngineError
 
 T = TypeVar("T")
@@ -36,7 +37,8 @@ def run_parallel(func: Callable[[T], R], items: Iterable[T], jobs: int, cancel: 
     with ThreadPoolExecutor(max_workers=max(1, min(jobs, len(items) or 1))) as pool:
         futures = [pool.submit(func, item) for item in items]
         try:
-            return [f.result() for f in futures]
+            with terminate_as_interrupt():  # SIGTERM stops every run, as Ctrl-C does
+                return [f.result() for f in futures]
         except KeyboardInterrupt:
             cancel.event.set()
             for f in futures:

@@ -267,11 +267,12 @@ class EngineProfile:
             watchdog.start()
         try:
             assert proc.stdout is not None
-            for line in proc.stdout:
-                screen.write(line)
-                if progress.feed(line) and on_progress is not None:
-                    on_progress(progress)
-            code = proc.wait()
+            with terminate_as_interrupt():
+                for line in proc.stdout:
+                    screen.write(line)
+                    if progress.feed(line) and on_progress is not None:
+                        on_progress(progress)
+                code = proc.wait()
         except KeyboardInterrupt:
             _stop(proc)
             raise EngineError(f"interrupted: the engine was stopped; logs kept in {directory}") from None
@@ -283,6 +284,29 @@ class EngineProfile:
             raise EngineError(f"the engine ran past its {self.timeout_s:g} s timeout and was stopped at "
                               f"t = {progress.sim_time_s:g} s; logs kept in {directory}")
         return code
+
+
+@contextlib.contextmanager
+def terminate_as_interrupt():
+    """SIGTERM (a batch system's or ``kill``'s stop) takes the Ctrl-C path while the engine runs.
+
+    The engine runs in a session of its own (so that a stop reaches every MPI rank through
+    its process group); left to SIGTERM's default, chute would die and leave that group
+    running.  Signal handlers can only be set from the main thread; elsewhere (a worker
+    thread of a parallel sweep) the default stays.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def interrupt(signum, frame):
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGTERM, interrupt)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 def _stop(proc: subprocess.Popen) -> None:

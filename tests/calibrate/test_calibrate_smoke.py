@@ -90,9 +90,11 @@ def test_calibrated_case_loads_with_the_value(calibrated):
     assert (out / "smoke_slump_calibrated.yaml").read_text().startswith("# Written by chute calibrate slump")
 
 
-def test_ctrl_c_stops_every_parallel_run(tmp_path):
-    """SIGINT to `chute calibrate ... --jobs 2` stops both LIGGGHTS runs, says so in one
-    line (exit 3) and keeps their logs; no engine outlives it."""
+@pytest.mark.parametrize("signal_name", ["SIGINT", "SIGTERM"])
+def test_ctrl_c_stops_every_parallel_run(tmp_path, signal_name):
+    """SIGINT (Ctrl-C) or SIGTERM (kill, a batch system) to `chute calibrate ... --jobs 2`
+    stops both LIGGGHTS runs, says so in one line (exit 3) and keeps their logs; no engine
+    outlives it."""
     import os
     import signal
     import subprocess
@@ -118,7 +120,7 @@ def test_ctrl_c_stops_every_parallel_run(tmp_path):
     while time.monotonic() < deadline and not all(list(tmp_path.glob(f".out.new-*/{p}")) for p in running):
         time.sleep(0.2)
     time.sleep(2.0)  # well into both runs
-    proc.send_signal(signal.SIGINT)
+    proc.send_signal(getattr(signal, signal_name))
     output, _ = proc.communicate(timeout=60)
     assert proc.returncode == 3, output
     assert "interrupted" in output and "Traceback" not in output

@@ -108,22 +108,26 @@ def test_render_writes_without_running(tmp_path):
     assert [p.name for p in (tmp_path / "r" / "dumps").iterdir()] == ["columns.txt"]
 
 
-def test_ctrl_c_stops_the_engine_and_keeps_the_logs(tmp_path):
-    """SIGINT to `chute dem run` (what Ctrl-C sends) stops LIGGGHTS, says so in one
-    line, and leaves screen.log behind; no engine process outlives it."""
+@pytest.mark.parametrize("signal_name, n_procs", [("SIGINT", 1), ("SIGTERM", 2)],
+                         ids=["ctrl-c", "sigterm-mpirun"])
+def test_ctrl_c_stops_the_engine_and_keeps_the_logs(tmp_path, signal_name, n_procs):
+    """SIGINT to `chute dem run` (what Ctrl-C sends), or SIGTERM (what kill and batch
+    systems send) to a run under mpirun, stops LIGGGHTS, says so in one line, and leaves
+    screen.log behind; no engine or mpirun process outlives it."""
     import signal
     import subprocess
     import sys
     import time
 
     out = tmp_path / "interrupted"
-    proc = subprocess.Popen([sys.executable, "-m", "chutecli", "dem", "run", str(SMOKE), "--out", str(out)],
+    proc = subprocess.Popen([sys.executable, "-m", "chutecli", "dem", "run", str(SMOKE), "--out", str(out),
+                             "--np", str(n_procs)],
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline and not list(tmp_path.glob(".interrupted.new-*/screen.log")):
         time.sleep(0.2)  # the run is made beside OUT and swapped in at its end
     time.sleep(3.0)  # well into the run
-    proc.send_signal(signal.SIGINT)
+    proc.send_signal(getattr(signal, signal_name))
     output, _ = proc.communicate(timeout=60)
     assert proc.returncode == 3, output
     assert "interrupted: the engine was stopped; logs kept in" in output
@@ -133,7 +137,8 @@ def test_ctrl_c_stops_the_engine_and_keeps_the_logs(tmp_path):
     assert "LIGGGHTS" in (out / "screen.log").read_text()
     manifest = json.loads((out / "run.json").read_text())
     assert manifest["case_name"]
-    pids = subprocess.run(["pgrep", "-x", "liggghts"], capture_output=True, text=True).stdout.split()
+    pids = subprocess.run(["pgrep", "-f", "liggghts|orterun|mpirun|prterun"],
+                          capture_output=True, text=True).stdout.split()
     in_run_dir = []
     for pid in pids:
         try:
