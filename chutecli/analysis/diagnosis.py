@@ -776,13 +776,20 @@ def separating_measurement(ops: list[OperatingPointData], fits: list[EffectFit])
             preds.append(np.concatenate([np.ravel(v) for v in values.values()]) if values else np.array([]))
         if len(preds) < 2 or any(p.size == 0 for p in preds):
             continue
-        diffs = [np.nanmax(np.abs(p - q)) for i, p in enumerate(preds) for q in preds[i + 1:]]
+        diffs = [_largest_difference(p, q) for i, p in enumerate(preds) for q in preds[i + 1:]]
         if diffs and all(np.isfinite(diffs)):
             scores[name] = float(min(diffs) / floor)
     if not scores:
         return {}
     best = max(scores, key=scores.get)
     return {"measurement": best, "separation_in_floors": scores[best], "all": scores}
+
+
+def _largest_difference(p: np.ndarray, q: np.ndarray) -> float:
+    """max |p - q| over the points both predict; NaN where they share none (no warning)."""
+    d = np.abs(p - q)
+    d = d[~np.isnan(d)]  # as np.nanmax: an infinite difference stays and fails the caller's finiteness test
+    return float(d.max()) if d.size else float("nan")
 
 
 def diagnose(ops: list[OperatingPointData], effects: Optional[list[str]] = None) -> Diagnosis:
