@@ -177,6 +177,15 @@ def _cohesion_dem(case: Case, sigma: float) -> Overrides:
 
 # --- stream depth: Roberts' K_v (the depth-dependent internal shear of eq. 1).
 
+def _wall_inapplicable(case: Case) -> Optional[str]:
+    liners = chute_liners(case)
+    if not liners:
+        return "the case has no hood or spoon"
+    if all(case.liner(n).wall_friction == 0 for n in liners):
+        return "the chute liners' bench wall friction is 0, and a factor on it cannot act"
+    return None
+
+
 def _kv_inapplicable(case: Case) -> Optional[str]:
     if case.chute_flow.equivalent_friction is not None:
         return "the case fixes chute_flow.equivalent_friction, so K_v has no effect"
@@ -252,7 +261,7 @@ EFFECTS: dict[str, Effect] = {
         surrogate=_wall_overrides,
         dem=_wall_overrides,
         range_basis="prior: friction angle normal about the bench wall test, sd 2.5 deg (95 %: +-4.9 deg)",
-        inapplicable=lambda case: None if chute_liners(case) else "the case has no hood or spoon",
+        inapplicable=_wall_inapplicable,
         explain=_explain_wall,
     ),
     "rolling_resistance": Effect(

@@ -87,8 +87,9 @@ def _wall_prior(case: Case) -> Prior:
     to the liners, so the prior is that of the first liner's angle, atan(f mu_b)."""
     from chutecli.analysis.effects import chute_liners
 
-    liners = chute_liners(case)
-    mu = case.liner(liners[0]).wall_friction if liners else 0.3
+    # the first liner whose bench friction a factor can change (the effect is inapplicable
+    # when there is none; 0.3 only keeps the prior defined for such a case)
+    mu = next((m for m in (case.liner(n).wall_friction for n in chute_liners(case)) if m > 0), 0.3)
     phi_b = math.degrees(math.atan(mu))
     sd = WALL_FRICTION_ANGLE_SD_DEG
 

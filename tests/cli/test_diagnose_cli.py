@@ -100,3 +100,18 @@ def test_diagnose_refuses_a_single_bin_in_one_line(paper_case_dict, write_case, 
     lines = res.output.strip().splitlines()
     assert len(lines) == 1 and "zone hood: 1 usable bin(s)" in lines[0]
     assert not out.exists()
+
+
+def test_frictionless_liners_make_wall_friction_untestable(paper_case_dict, write_case, tmp_path):
+    """A bench wall friction of 0 is valid input; the wall-friction effect is a factor on it
+    and cannot act, so it is reported untestable (found by the fuzz campaign: it divided by
+    zero in the effect's prior)."""
+    from tests.conftest import set_key
+
+    data = set_key(paper_case_dict, "liners.polystone.wall_friction", 0.0)
+    out = tmp_path / "out"
+    res = CliRunner().invoke(cli, ["diagnose", str(write_case(data)), "--out", str(out)])
+    assert res.exit_code == 0, res.output
+    assert "wall friction (the chute liners' bench wall friction is 0, and a factor on it cannot act)" in res.output
+    fits = {c["effect"]: c for c in json.loads((out / "diagnosis.json").read_text())["candidates"]}
+    assert fits["wall_friction"]["applicable"] is False
