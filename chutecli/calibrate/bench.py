@@ -376,6 +376,8 @@ class BenchTemplate:
             "surface_size_m": geom.surface_size_m,
             "parameters": {
                 "material.restraint": self.case.material.restraint,
+                "material.rolling_friction": self.case.material.rolling_friction,
+                "dem.seed": self.case.dem.seed,
                 "material.particle_friction": self.case.material.particle_friction,
                 "material.restitution": self.case.material.restitution,
                 "wall_friction": {n: self.case.liner(n).wall_friction for n in sorted(set(geom.liners.values()))},

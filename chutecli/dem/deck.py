@@ -281,7 +281,7 @@ def deck_context(case: Case, meshes: dict[str, TriMesh], *, n_procs: int = 1) ->
         "box_lo": lo,
         "box_hi": hi,
         **{k: mat[k] for k in ("n_types", "types", "contact_model", "friction", "restitution", "rolling_model", "rolling_friction",
-                               "restraint", "free_type", "restrained_type", "cohesion", "cohesion_matrix",
+                               "restraint", "rolling_friction_key", "free_type", "restrained_type", "cohesion", "cohesion_matrix",
                                "templates", "distribution_seed", "coarse_graining", "physical_diameters_m")},
         "skin_m": skin,
         "bin_size_m": BIN_DIAMETERS * 2 * r_max,
@@ -374,12 +374,19 @@ def material_context(case: Case, liners: list[str]) -> dict[str, Any]:
     m, dem = case.material, case.dem
     liner_type = {name: 3 + i for i, name in enumerate(liners)}
     n_types = 2 + len(liners)
-    shares = {"free": 1 - m.restraint, "restrained": m.restraint}
+    continuous = m.rolling_friction is not None  # one population, one mu_r on every contact
+    restraint = 0.0 if continuous else m.restraint
+    shares = {"free": 1 - restraint, "restrained": restraint}
     order = sorted(shares, key=lambda name: (shares[name] <= 0, name != "free"))
     ptype = {name: i + 1 for i, name in enumerate(order)}
     restrained_type = ptype["restrained"]
+    def type_name(name: str) -> str:
+        if continuous:
+            return "particles" if name == "free" else "restrained particles (unused: material.rolling_friction)"
+        return f"{name}{'-rolling' if name == 'free' else ''} particles"
+
     types = [
-        {"id": ptype[name], "name": f"{name}{'-rolling' if name == 'free' else ''} particles",
+        {"id": ptype[name], "name": type_name(name),
          "youngs_modulus_pa": m.youngs_modulus_pa, "poisson_ratio": m.poisson_ratio}
         for name in order
     ] + [
@@ -395,9 +402,12 @@ def material_context(case: Case, liners: list[str]) -> dict[str, Any]:
         if liner.restitution is not None:
             restitution[:2, t - 1] = restitution[t - 1, :2] = liner.restitution
     k = dem.coarse_graining
-    rolling = np.zeros((n_types, n_types))
-    rolling[restrained_type - 1, :] = friction[restrained_type - 1, :]
-    rolling[:, restrained_type - 1] = friction[:, restrained_type - 1]
+    if continuous:
+        rolling = np.full((n_types, n_types), float(m.rolling_friction))
+    else:
+        rolling = np.zeros((n_types, n_types))
+        rolling[restrained_type - 1, :] = friction[restrained_type - 1, :]
+        rolling[:, restrained_type - 1] = friction[:, restrained_type - 1]
     rolling = np.vectorize(lambda mu_r: rolling_friction(mu_r, k))(rolling)
     cohesion = np.zeros((n_types, n_types))
     cohesion[:2, :] = cohesion[:, :2] = cohesion_energy_density(dem.cohesion_energy_density_jm3, k)
@@ -415,8 +425,9 @@ def material_context(case: Case, liners: list[str]) -> dict[str, Any]:
             templates.append({
                 "seed": seed, "type": ptype[name], "density_kgm3": m.particle_density_kgm3, "radius_m": d / 2,
                 "fraction": share * f,
-                "comment": f"{name}, d = {1000 * d:g} mm "
-                           f"(material.restraint, {'dem.particle_diameter_m' if dem.particle_diameter_m else 'material'}"
+                "comment": f"{'particles' if continuous else name}, d = {1000 * d:g} mm "
+                           f"({'material.rolling_friction' if continuous else 'material.restraint'}, "
+                           f"{'dem.particle_diameter_m' if dem.particle_diameter_m else 'material'}"
                            f"{f' x dem.coarse_graining = {k:g}' if k != 1 else ''})",
             })
     distribution_seed = _next_prime_seed(seed)
@@ -430,6 +441,7 @@ def material_context(case: Case, liners: list[str]) -> dict[str, Any]:
         "rolling_model": dem.rolling_model,
         "rolling_friction": rolling,
         "restraint": m.restraint,
+        "rolling_friction_key": m.rolling_friction,
         "free_type": ptype["free"],
         "restrained_type": restrained_type,
         "cohesion": dem.cohesion_energy_density_jm3 > 0,

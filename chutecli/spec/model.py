@@ -118,6 +118,11 @@ class Material(_Section):
     particle_friction: Friction
     #: Share of particles that slide rather than roll (the paper's "% restrain"), 0..1.
     restraint: Fraction = 1.0
+    #: Rolling-friction coefficient mu_r of the engine's rolling model (dem.rolling_model) on
+    #: every contact, particle and wall alike; when given it replaces the two populations of
+    #: ``restraint`` (docs/calibration.md#rolling-friction: mu_r = mu (1 - (1 - r)^2)).
+    rolling_friction: Optional[bounded(0, 1, "rolling-friction coefficient mu_r: 0 rolls freely; "
+                                             "above about 0.5 a sphere no longer rolls at all")] = None
     #: Measured terminal settling velocity [m/s]; default: computed by terminal_velocity_method.
     terminal_velocity_mps: Optional[bounded(0.05, 200, "terminal velocity [m/s]: fine powder to large lumps")] = None
     #: Drag correlation that computes the terminal velocity when none is given.
