@@ -30,12 +30,14 @@ feed_conveyor:
   liner: belt
 trajectory:
   z_end_m: -1.3                     # the receiving conveyor's level in the hood case
-# Figure 7 (the measured trajectories) is printed only as a plot: no recordings.  Had its values
-# been tabulated, they would be named like this (section 4.1 says how they were taken; the
-# observation model reads every simulation the same way, docs/observation-model.md):
+# Figure 7 (the measured trajectories) is printed only as a plot, without numbers, and the figure
+# is not in the project's reference copy of the paper: chute ships no trajectory recording and
+# digitises nothing.  How the rig took them is known (section 4.1), so this is how such a recording
+# is described - uncomment it with a file digitised from Figure 7 or measured anew, and every
+# simulation is read the same way (docs/observation-model.md):
 # recordings:
 #   - zone: trajectory
-#     file: recordings/<the envelope: x_m,z_lower_m,z_upper_m>.csv
+#     file: recordings/uow_trajectory_3mps_figure7.csv   # x_m,z_lower_m,z_upper_m [m] (not shipped)
 #     label: "Figure 7"
 #     method:
 #       kind: grid_envelope        # hood and spoon removed, the stream photographed against a grid

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+import yaml
 
 from chutecli.errors import CaseError
 from chutecli.spec.model import Recording
@@ -108,3 +109,27 @@ def test_a_zone_needs_three_usable_bins_for_a_diagnosis(tmp_path):
         check_diagnosable([rec])
     table2 = read_recording_csv(CASES / "recordings/uow_hood_2mps_5tph.csv", "hood")
     check_diagnosable([LoadedRecording(0, Recording(zone="hood", file="x.csv"), path, table2)])  # 9 usable bins
+
+
+@pytest.mark.parametrize("case_file", sorted(CASES.glob("uow_trajectory_*mps.yaml")), ids=lambda p: p.stem)
+def test_trajectory_cases_describe_the_rigs_photographs_as_a_valid_method(case_file):
+    """Figure 7 is printed only as a plot, so no trajectory case ships recordings; each says, in a
+    commented ``recordings`` entry, how the rig's photographs were read.  That entry must stay a
+    valid ``grid_envelope`` method with section 4.1's grid (100 mm), so uncommenting it with a
+    digitised file works as written."""
+    from pydantic import TypeAdapter
+
+    from chutecli.spec.model import GridEnvelope, RecordingMethod
+
+    lines = case_file.read_text().splitlines()
+    start = lines.index("# recordings:")
+    block = []
+    for line in lines[start:]:
+        if not line.startswith("#"):
+            break
+        block.append(line[2:] if line.startswith("# ") else line[1:])
+    entry = yaml.safe_load("\n".join(block))["recordings"][0]
+    method = TypeAdapter(RecordingMethod).validate_python(entry["method"])
+    assert isinstance(method, GridEnvelope) and entry["zone"] == "trajectory"
+    assert method.grid_spacing_m == pytest.approx(0.1) and method.reads == "edge"
+    assert "Figure 7" in entry["label"]
