@@ -148,6 +148,45 @@ def structural_shares(diffs: pd.DataFrame, seed_diffs: pd.DataFrame) -> dict:
     return out
 
 
+def launch_of(run: Path) -> Optional[dict]:
+    """The free stream's mean launch (speed [m/s], angle [deg]) of one DEM run's ``summary.json``."""
+    path = run / "summary.json"
+    launch = json.loads(path.read_text()).get("launch") if path.is_file() else None
+    return launch or None
+
+
+def launch_differences(runs: dict[str, Path], case: str) -> pd.DataFrame:
+    """Each run's launch against the base run's: share of the speed, degrees of angle."""
+    base = launch_of(runs["base"])
+    rows = []
+    for name, run in runs.items():
+        launch = launch_of(run)
+        if name == "base" or base is None or launch is None:
+            continue
+        rows.append({"case": case, "variant": name, "speed_mps": launch["speed_mps"], "angle_deg": launch["angle_deg"],
+                     "base_speed_mps": base["speed_mps"], "base_angle_deg": base["angle_deg"],
+                     "launch_speed_share": launch["speed_mps"] / base["speed_mps"] - 1.0,
+                     "launch_angle_deg": launch["angle_deg"] - base["angle_deg"]})
+    return pd.DataFrame(rows)
+
+
+def setup_shares(launch: pd.DataFrame) -> dict:
+    """The set-up term: how far the launch moves under the non-seed variants beyond the seed
+    scatter (the definition of :func:`structural_shares`, one value for the whole throw)."""
+    seeds = launch.variant.str.startswith("seed")
+    out = {}
+    for key in ("launch_speed_share", "launch_angle_deg"):
+        seed = _rms(launch[seeds][key]) / math.sqrt(2) if seeds.any() else 0.0
+        raw = _rms(launch[~seeds][key])
+        out[key] = math.sqrt(max(raw**2 - 2 * (seed if np.isfinite(seed) else 0.0) ** 2, 0.0))
+        out[f"{key}_seed_scatter"] = seed
+        out[f"{key}_rms_all_factors"] = raw
+        out[f"{key}_factors"] = {v: float(g[key].iloc[0]) if len(g) == 1 else _rms(g[key])
+                                 for v, g in launch[~seeds].groupby("variant")}
+    out["runs"] = int(len(launch))
+    return out
+
+
 def model_form(results: Sequence[str] = MODEL_FORM_RESULTS, results_dir: Path = ROOT / "cases" / "dem" / "results",
                extra: Sequence[tuple[str, Path, Path]] = ()) -> tuple[dict, pd.DataFrame]:
     """Roberts' and the trajectory methods' difference from the recorded full-scale DEM runs.
@@ -186,9 +225,22 @@ def model_form(results: Sequence[str] = MODEL_FORM_RESULTS, results_dir: Path = 
     out: dict = {"results": [t[0] for t in triples], "zones": {}}
     for zone, gz in frame.groupby("zone"):
         out["zones"][zone] = {cls: {("share" if not zone.startswith("trajectory") else "metres"): _rms(g.difference),
-                                    "mean": float(np.nanmean(g.difference)), "bins": int(np.isfinite(g.difference).sum())}
+                                    "mean": float(np.nanmean(g.difference)), "bins": int(np.isfinite(g.difference).sum()),
+                                    **correlated_split(g)}
                               for cls, g in gz.groupby("class")}
     return out, frame
+
+
+def correlated_split(bins: pd.DataFrame) -> dict:
+    """A class's model-form difference split into the part every bin of one result shares (the RMS
+    over results of each result's mean difference: ``correlated``) and the scatter of the bins about
+    their result's mean (pooled RMS: ``independent``).  Roberts' difference from DEM is smooth: it
+    lies mostly in the first, which a per-bin term treats as if it averaged away over bins."""
+    ok = bins[np.isfinite(bins.difference)]
+    if ok.empty:
+        return {"correlated": math.nan, "independent": math.nan}
+    means = ok.groupby("result").difference.transform("mean")
+    return {"correlated": _rms(ok.groupby("result").difference.mean()), "independent": _rms(ok.difference - means)}
 
 
 #: The compact copy the error model reads (package data, so an installed chute has it).
@@ -208,8 +260,15 @@ def write_terms(record: Path = DEFAULT_RECORD, terms: Path = TERMS) -> Path:
         "source": str(record.relative_to(ROOT)) if record.is_relative_to(ROOT) else str(record),
         "written_by": "benchmarks/structural_uncertainty.py (write_terms)",
         "structural": {"command": st["command"], "definition": st["definition"], "classes": st["classes"],
-                       "zones": compact(st["zones"])},
-        "model_form": {"command": mf["command"], "results": mf["results"], "zones": compact(mf["zones"])},
+                       "zones": compact(st["zones"]),
+                       **({"setup": {k: st["setup"][k] for k in ("launch_speed_share", "launch_angle_deg")},
+                           "setup_definition": st["setup_definition"]} if "setup" in st else {})},
+        "model_form": {"command": mf["command"], "results": mf["results"], "zones": compact(mf["zones"]),
+                       "split": {z: {c: {k: v[k] for k in ("correlated", "independent") if k in v} for c, v in cls.items()}
+                                 for z, cls in mf["zones"].items()},
+                       "split_definition": "correlated: RMS over results of each result's mean difference in the class "
+                                           "(one offset shared by the class's bins); independent: pooled RMS of the bins "
+                                           "about their result's mean"},
         "units": "speed zones: share of the speed; trajectory_z_*: metres",
     }
     terms.write_text(json.dumps(data, indent=2, allow_nan=True) + "\n")
@@ -272,9 +331,10 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     from chutecli.spec.loader import load_case
 
     t0 = time.perf_counter()
-    all_diffs, all_seed = [], []
+    all_diffs, all_seed, all_launch = [], [], []
     for case in args.cases:
         runs = _run_variants(ROOT / case, args.out, args.seeds, args.fresh, say)
+        all_launch.append(launch_differences(runs, Path(case).stem))
         base_tables = read_dem_results(runs["base"])
         base = speed_bins(base_tables, "base")
         # the layer variant: the base run's dumps reduced again with a deeper liner layer
@@ -309,10 +369,15 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
                       "- 2 * seed_scatter^2, 0)); seed_scatter = RMS(seed run - base)/sqrt(2); envelope in metres",
         "classes": "entry: first two bins in flow order; exit: last bin; interior: the rest",
         "zones": shares,
+        "setup": setup_shares(pd.concat(all_launch, ignore_index=True)),
+        "setup_definition": "the free stream's mean launch (summary.json launch, over 0.05 m past the tangent point) "
+                            "of each variant against base: share = sqrt(max(RMS(non-seed)^2 - 2 * seed_scatter^2, 0)) "
+                            "for the speed share and the angle [deg]; one value for every station of a throw",
         "wall_time_s": time.perf_counter() - t0,
     }
     (args.record / "structural.json").write_text(json.dumps(record, indent=2) + "\n")
     pd.concat([diffs, seed_diffs], ignore_index=True).to_csv(args.record / "bins.csv", index=False)
+    pd.concat(all_launch, ignore_index=True).to_csv(args.record / "launch.csv", index=False)
     (args.record / "command.txt").write_text(command + "\n")
     write_model_form([(f"{Path(c).stem} (smoke)", args.out / Path(c).stem / "runs" / "base", ROOT / c)
                       for c in args.cases])

@@ -258,6 +258,98 @@ def observed_baseline(op: OperatingPointData, requests: dict, notes: list[str]):
     return base, se_sim, scatter, "observation model (analytic stream)"
 
 
+#: Columns of the observations holding a correlated mode's one-sigma displacement per bin
+#: [m/s or m]: the set-up term (``mode_setup_*``, one launch for a whole centre line) and an
+#: analytic baseline's model-form offsets (``mode_model_form_<class>``, one per bin class).
+MODE_PREFIX = "mode_"
+SETUP_COLUMNS = {mode: f"{MODE_PREFIX}setup_{mode}" for mode in unc.SETUP_MODES}
+#: Finite-difference steps of the launch modes: a share of the speed, degrees.
+_LAUNCH_STEP = {"launch_speed": 0.01, "launch_angle": 0.5}
+
+
+def launch_modes(case: Case, x_m: np.ndarray) -> dict[str, np.ndarray]:
+    """How the stream's centre line moves at the stations ``x_m`` [m] per unit change of its launch:
+    mode -> dz [m per share of the launch speed, m per deg of launch angle].
+
+    The centroid stream of the case's discharge (:func:`chutecli.predict.trajectory.stream_launches`)
+    flown with the case's drag setting, its launch speed scaled or its direction turned by a small
+    step (central differences); NaN where the flight does not reach.  The shape of the set-up term:
+    one launch for the whole throw moves every station together, most at the far end.
+    """
+    from chutecli.predict.trajectory import material_terminal_velocity, stream_launches
+    from chutecli.predict.transfer import free_flight
+
+    x_m = np.asarray(x_m, dtype=float)
+    drag = material_terminal_velocity(case) if case.chute_flow.air_drag else None
+    x0, z0, vx0, vz0 = stream_launches(case)["centroid"]
+    speed, angle = math.hypot(vx0, vz0), math.atan2(vz0, vx0)
+
+    def centre(scale: float, turn_deg: float) -> np.ndarray:
+        v, a = speed * scale, angle + math.radians(turn_deg)
+        path = free_flight(x0, z0, v * math.cos(a), v * math.sin(a), drag)
+        return model_at(path.x_m, path.z_m, x_m)
+
+    h_v, h_a = _LAUNCH_STEP["launch_speed"], _LAUNCH_STEP["launch_angle"]
+    return {"launch_speed": (centre(1 + h_v, 0.0) - centre(1 - h_v, 0.0)) / (2 * h_v),
+            "launch_angle": (centre(1.0, h_a) - centre(1.0, -h_a)) / (2 * h_a)}
+
+
+def _attach_correlated_modes(ops: list[OperatingPointData], obs: pd.DataFrame) -> None:
+    """The correlated parts of the error model, as mode columns (see :data:`MODE_PREFIX`): each
+    trajectory centre line's launch-state set-up term (:func:`chutecli.analysis.uncertainty.setup_sigmas`)
+    and, for an analytic baseline, each zone class's model-form offset."""
+    sigmas = unc.setup_sigmas()
+    modes: dict[str, np.ndarray] = {}
+
+    def put(name: str, index, values) -> None:
+        col = modes.setdefault(name, np.zeros(len(obs)))
+        col[np.asarray(index)] = np.nan_to_num(np.asarray(values, dtype=float), nan=0.0)
+
+    for (op, zone, quantity), g in obs.groupby(["op", "zone", "quantity"], sort=False):
+        if ops[op].dem is None:
+            classes = unc.position_classes(zone, g.position)
+            for cls, values in unc.model_form_modes(zone, quantity, classes, g.baseline).items():
+                put(f"{MODE_PREFIX}model_form_{cls}", g.index, values)
+        if zone != "trajectory" or quantity != "z_centre" or not any(sigmas.values()):
+            continue
+        try:
+            launch = launch_modes(ops[op].case, g.position.to_numpy(float))
+        except (CaseError, ValueError) as exc:  # no discharge to perturb: no set-up term
+            log.debug("no launch modes for %s: %s", ops[op].label, exc)
+            continue
+        for mode, col in SETUP_COLUMNS.items():
+            if sigmas[mode] > 0:
+                put(col, g.index, sigmas[mode] * launch[mode])
+    for name, values in modes.items():
+        obs[name] = values
+
+
+def correlated_groups(obs: pd.DataFrame, sigma: Optional[np.ndarray] = None,
+                 prefix: str = MODE_PREFIX) -> list[tuple[np.ndarray, np.ndarray]]:
+    """(bin indices, modes / sigma) per sequence that carries correlated modes (columns starting
+    with ``prefix``: every mode, or only the set-up term's with ``f"{MODE_PREFIX}setup_"``), for
+    :func:`chutecli.analysis.uncertainty.correlated_chi_square` and the scan's null."""
+    cols = [c for c in obs.columns if str(c).startswith(prefix)]
+    if not cols:
+        return []
+    sigma = obs.sigma.to_numpy() if sigma is None else np.asarray(sigma, dtype=float)
+    out = []
+    for _, g in obs.groupby("sequence", sort=True):
+        idx = g.index.to_numpy()
+        u = g[cols].to_numpy(float)
+        keep = np.any(u != 0.0, axis=0)
+        if keep.any():
+            out.append((idx, u[:, keep] / sigma[idx, None]))
+    return out
+
+
+def _cached_correlated_groups(obs: pd.DataFrame) -> list[tuple[np.ndarray, np.ndarray]]:
+    groups = obs.attrs.get("_correlated_groups")
+    if groups is None:
+        groups = obs.attrs["_correlated_groups"] = correlated_groups(obs)
+    return groups
+
+
 def build_observations(ops: list[OperatingPointData]) -> tuple[pd.DataFrame, list[str]]:
     """Every compared bin with its error model and baseline prediction.
 
@@ -313,6 +405,7 @@ def build_observations(ops: list[OperatingPointData]) -> tuple[pd.DataFrame, lis
                                                       g.baseline, kind)
     obs["sigma"] = unc.total_sigma(obs.se_rec, obs.se_sim, obs.floor, obs.se_model)
     obs["sequence"] = obs.groupby(["op", "zone", "quantity"], sort=False).ngroup()
+    _attach_correlated_modes(ops, obs)
     return obs, notes
 
 
@@ -372,11 +465,10 @@ class Predictor:
 
 
 def chi_square(obs: pd.DataFrame, pred: np.ndarray, mask: Optional[np.ndarray] = None) -> float:
+    """Chi-square of a prediction over the (masked) bins: per-bin sigmas plus the set-up term's
+    correlated modes (:func:`chutecli.analysis.uncertainty.correlated_chi_square`)."""
     z = (obs.observed.to_numpy() - pred) / obs.sigma.to_numpy()
-    contrib = np.where(np.isfinite(z), z**2, UNCOVERED_PENALTY)
-    if mask is not None:
-        contrib = contrib[mask]
-    return float(np.sum(contrib))
+    return unc.correlated_chi_square(z, _cached_correlated_groups(obs), mask, UNCOVERED_PENALTY)
 
 
 def standardised(obs: pd.DataFrame, pred: np.ndarray) -> np.ndarray:
@@ -678,12 +770,14 @@ def _unit(zone: str) -> str:
 def locate(ops: list[OperatingPointData], obs: pd.DataFrame, pred: np.ndarray) -> tuple[list[Mismatch], float, float]:
     """Scan windows per sequence (family-wise p) and the global chi-square test."""
     z = standardised(obs, pred)
-    seqs, meta = [], []
+    seqs, meta, modes = [], [], []
+    by_start = {int(idx[0]): u for idx, u in _cached_correlated_groups(obs)}
     for s, g in obs.groupby("sequence", sort=True):
         idx = g.index.to_numpy()
         seqs.append(z[idx])
         meta.append(g)
-    windows, p_scan, null = scan(seqs)
+        modes.append(by_start.get(int(idx[0])))
+    windows, p_scan, null = scan(seqs, modes=modes)
     out = []
     for w in windows:
         g = meta[w.sequence]
@@ -700,7 +794,7 @@ def locate(ops: list[OperatingPointData], obs: pd.DataFrame, pred: np.ndarray) -
         out.append(Mismatch(op, ops[op].label, zone, str(g.quantity.iloc[0]), float(pos[w.start]),
                             float(pos[w.stop - 1]), _unit(zone), window_p_value(w.score, null), direction,
                             float(w.mean_z), int(w.stop - w.start)))
-    chi2 = float(np.sum(np.where(np.isfinite(z), z**2, UNCOVERED_PENALTY)))
+    chi2 = chi_square(obs, pred)
     p_global = float(stats.chi2.sf(chi2, len(obs)))
     return out, p_scan, p_global
 

@@ -42,7 +42,7 @@ from chutecli.analysis import uncertainty as unc
 from chutecli.analysis.confirm import dem_prediction
 from chutecli.analysis.dem_tables import DemTables, read_dem_results
 from chutecli.analysis.diagnosis import (ALPHA, EVIDENCE_DBIC, INTERVAL_DCHI2, Diagnosis, EffectFit,
-                                         _heldout_groups, _rmse, dem_values)
+                                         MODE_PREFIX, _heldout_groups, _rmse, dem_values, correlated_groups)
 from chutecli.analysis.effects import EFFECTS
 from chutecli.analysis.priors import log_evidence, posterior_probabilities, prior_for
 from chutecli.analysis.verdict import Candidate, decide
@@ -301,11 +301,15 @@ def _fit_on_emulator(d: Diagnosis, effect: str, em: Emulator, mask: np.ndarray, 
     hi = min(em.hi, fit.search_range[1])
     grid = np.linspace(lo, hi, PROFILE_POINTS)
     observed = obs.observed.to_numpy()
-    z = lambda pred, m=mask: ((observed - pred) / sigma)[m]  # noqa: E731
-    chi2 = np.array([float(np.sum(z(em(x)) ** 2)) for x in grid])
+    groups = correlated_groups(obs, sigma, f"{MODE_PREFIX}setup_")  # every prediction is DEM: no model-form offsets
+
+    def chi2_of(pred, m=mask) -> float:  # per-bin sigmas plus the set-up term's correlated modes
+        return unc.correlated_chi_square((observed - pred) / sigma, groups, m)
+
+    chi2 = np.array([chi2_of(em(x)) for x in grid])
     k = int(np.argmin(chi2))
     x_hat, chi2_hat = float(grid[k]), float(chi2[k])
-    chi2_null = float(np.sum(z(baseline) ** 2))
+    chi2_null = chi2_of(baseline)
     inside = grid[chi2 <= chi2_hat + INTERVAL_DCHI2]
     interval = (float(inside.min()), float(inside.max()))
     dchi2 = max(chi2_null - chi2_hat, 0.0)
@@ -321,7 +325,7 @@ def _fit_on_emulator(d: Diagnosis, effect: str, em: Emulator, mask: np.ndarray, 
         train[g] = False
         if g.size == 0 or not train.any():
             continue
-        ct = [float(np.sum(z(em(x), train) ** 2)) for x in grid]
+        ct = [chi2_of(em(x), train) for x in grid]
         xb = float(grid[int(np.argmin(ct))])
         before.append(((observed - baseline) / sigma)[g])
         after.append(((observed - em(xb)) / sigma)[g])
@@ -424,8 +428,8 @@ def collect_resolve(d: Diagnosis, out: Path) -> dict:
         notes.append(f"{left_out} bin(s) not reached by every DEM run are left out of the resolve stage")
     sigma = dem_sigma(d)
     fits = {e: _fit_on_emulator(d, e, em, mask, baseline, sigma) for e, em in emulators.items()}
-    z0 = ((d.obs.observed.to_numpy() - baseline) / sigma)[mask]
-    chi2_null = float(np.sum(z0**2))
+    chi2_null = unc.correlated_chi_square((d.obs.observed.to_numpy() - baseline) / sigma,
+                                          correlated_groups(d.obs, sigma, f"{MODE_PREFIX}setup_"), mask)
     probabilities = posterior_probabilities({e: f["log_evidence"] for e, f in fits.items()}, chi2_null)
     for e, f in fits.items():
         f["probability"] = probabilities[e]

@@ -6,7 +6,10 @@ standardised residuals, :math:`S = (\\sum_{i \\in w} z_i)^2 / |w|` (a :math:`\\c
 under the null for one fixed window).  The largest score over all windows of all
 sequences is referred to its own null distribution, simulated with independent
 standard normal residuals on exactly the same sequence lengths, so the p-value pays for
-every window and every zone tried (a scan statistic, [1]_).
+every window and every zone tried (a scan statistic, [1]_).  A sequence whose bins share
+a correlated term (the trajectory centre line's set-up modes, one launch for every
+station) has it in its null draws too: residuals :math:`\\varepsilon + U\\eta` with
+:math:`\\eta \\sim N(0, I)`.
 
 References
 ----------
@@ -16,6 +19,7 @@ References
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Optional, Sequence
 
 import numpy as np
 
@@ -53,13 +57,18 @@ def max_score(z: np.ndarray) -> tuple[float, int, int, float]:
     return float(s[k]), int(i[k]), int(j[k]), float(np.mean(z[i[k]:j[k]]))
 
 
-def _null_max_scores(lengths: list[int], draws: int, rng: np.random.Generator) -> np.ndarray:
-    """Largest window score over all sequences, for independent N(0, 1) residuals."""
+def _null_max_scores(lengths: list[int], draws: int, rng: np.random.Generator,
+                     modes: Optional[Sequence[Optional[np.ndarray]]] = None) -> np.ndarray:
+    """Largest window score over all sequences, for N(0, 1) residuals (plus each sequence's
+    correlated modes ``U`` (bins x k, in units of the bins' sigma) where given)."""
     out = np.zeros(draws)
-    for n in lengths:
+    modes = list(modes) if modes is not None else [None] * len(lengths)
+    for n, u in zip(lengths, modes):
         if n == 0:
             continue
         z = rng.standard_normal((draws, n))
+        if u is not None:
+            z = z + rng.standard_normal((draws, u.shape[1])) @ u.T
         c = np.concatenate([np.zeros((draws, 1)), np.cumsum(z, axis=1)], axis=1)
         i, j = np.triu_indices(n + 1, k=1)
         s = (c[:, j] - c[:, i]) ** 2 / (j - i)
@@ -67,12 +76,14 @@ def _null_max_scores(lengths: list[int], draws: int, rng: np.random.Generator) -
     return out
 
 
-def scan(sequences: list[np.ndarray], draws: int = SCAN_DRAWS, seed: int = 20080101) -> tuple[list[Window], float, np.ndarray]:
+def scan(sequences: list[np.ndarray], draws: int = SCAN_DRAWS, seed: int = 20080101,
+         modes: Optional[Sequence[Optional[np.ndarray]]] = None) -> tuple[list[Window], float, np.ndarray]:
     """Scan every sequence; the strongest window of each and the family-wise p-value.
 
     Parameters
     ----------
     sequences : standardised residuals per sequence, each in flow order [-]
+    modes : per sequence, None or its correlated modes U (bins x k) in units of the bins' sigma [-]
     draws : null simulations for the p-value
     seed : of the null simulation (fixed: the same data always give the same p-value)
 
@@ -89,7 +100,7 @@ def scan(sequences: list[np.ndarray], draws: int = SCAN_DRAWS, seed: int = 20080
             continue
         score, i, j, mean = max_score(z)
         windows.append(Window(k, i, j, score, mean))
-    null = _null_max_scores([len(z) for z in sequences], draws, rng)
+    null = _null_max_scores([len(z) for z in sequences], draws, rng, modes)
     observed = max((w.score for w in windows), default=0.0)
     p = (1 + int(np.sum(null >= observed))) / (draws + 1)
     return windows, p, null

@@ -148,16 +148,97 @@ def _share(table: dict, key: str, cls: str) -> float:
     return float(value)
 
 
+def _split_share(part: str, key: str, cls: str) -> float:
+    """One part (``correlated``/``independent``) of a class's model-form share; without the split
+    in the recorded study, the whole share is taken as ``independent`` (the per-bin term of old)."""
+    mf = structural_terms()["model_form"]
+    split = mf.get("split")
+    if split is None:
+        return _share(mf["zones"], key, cls) if part == "independent" else 0.0
+    return _share({z: {c: v.get(part, math.nan) for c, v in cl.items()} for z, cl in split.items()}, key, cls)
+
+
 def model_sigma(zone: str, quantity: str, classes, values, baseline: str) -> np.ndarray:
-    """The baseline's own standard uncertainty per bin [m/s or m]: structural for ``"DEM"``,
-    model-form and structural in quadrature for an analytic baseline."""
+    """The baseline's own standard uncertainty per bin [m/s or m], the part independent from bin
+    to bin: structural for ``"DEM"``; for an analytic baseline also the model-form scatter about
+    its class's shared offset (that offset: :func:`model_form_modes`), in quadrature."""
     terms = structural_terms()
     key = zone if zone != "trajectory" else f"trajectory_{quantity}"
-    kinds = ["structural"] if baseline == "DEM" else ["structural", "model_form"]
     values = np.abs(np.asarray(values, dtype=float))
     scale = values if zone != "trajectory" else np.ones_like(values)
-    total = np.zeros(values.shape)
-    for kind in kinds:
-        share = np.array([_share(terms[kind]["zones"], key, c) for c in classes])
-        total += (share * scale) ** 2
+    share = np.array([_share(terms["structural"]["zones"], key, c) for c in classes])
+    total = (share * scale) ** 2
+    if baseline != "DEM":
+        total += (np.array([_split_share("independent", key, c) for c in classes]) * scale) ** 2
     return np.sqrt(total)
+
+
+def model_form_modes(zone: str, quantity: str, classes, values) -> dict[str, np.ndarray]:
+    """An analytic baseline's model-form offsets: class -> one-sigma displacement of every bin of
+    that class [m/s or m], the same share for all of them (0 on the other bins): Roberts' (or the
+    trajectory's) difference from DEM moves a class's bins together (structural_terms.json,
+    ``model_form.split``)."""
+    key = zone if zone != "trajectory" else f"trajectory_{quantity}"
+    classes = np.asarray(classes, dtype=str)
+    values = np.abs(np.asarray(values, dtype=float))
+    scale = values if zone != "trajectory" else np.ones_like(values)
+    out = {}
+    for cls in dict.fromkeys(classes.tolist()):
+        share = _split_share("correlated", key, cls)
+        if share > 0:
+            out[cls] = np.where(classes == cls, share * scale, 0.0)
+    return out
+
+
+# ---------------------------------------------------- the set-up term (correlated)
+#: The launch-state modes of the set-up term: name -> (key in structural_terms.json, unit).
+SETUP_MODES = {"launch_speed": ("launch_speed_share", "share of the launch speed"),
+               "launch_angle": ("launch_angle_deg", "deg")}
+
+
+def setup_sigmas() -> dict[str, float]:
+    """Standard uncertainty of the free stream's launch state under set-ups the recordings cannot
+    pin down (how the stream is fed: insertion, feed length; mesh, time step), per mode of
+    :data:`SETUP_MODES` [share, deg]; 0 where the recorded study has none.
+
+    Unlike the per-bin shares this moves every station of a centre line *together*: one launch
+    for the whole throw.  Measured by ``benchmarks/structural_uncertainty.py`` from the DEM
+    runs' launch velocity (``summary.json`` ``launch``) with the seed scatter removed."""
+    setup = structural_terms().get("structural", {}).get("setup", {})
+    out = {}
+    for mode, (key, _unit) in SETUP_MODES.items():
+        value = setup.get(key, 0.0)
+        out[mode] = float(value) if value is not None and math.isfinite(value) else 0.0
+    return out
+
+
+def correlated_chi_square(z: np.ndarray, modes: list[tuple[np.ndarray, np.ndarray]],
+                          mask: np.ndarray | None = None, uncovered: float = 25.0) -> float:
+    """Chi-square of standardised residuals whose covariance is :math:`I + \\sum_g U_g U_g^T`.
+
+    Parameters
+    ----------
+    z : standardised residuals (residual / per-bin sigma) of every bin [-]; NaN where the model
+        does not reach (each such bin adds ``uncovered``)
+    modes : (bin indices, U) per correlated group: U (bins x k) holds each mode's one-sigma
+        displacement at those bins divided by their sigma [-] (the set-up term)
+    mask : bins to count (default all)
+
+    Notes
+    -----
+    Woodbury's identity, :math:`z^T (I + U U^T)^{-1} z = z^T z - b^T (I + U^T U)^{-1} b` with
+    :math:`b = U^T z`, per group over its finite, counted bins: the exact Gaussian chi-square with
+    the modes' amplitudes marginalised (each N(0, 1)); with no modes it is the plain sum of squares.
+    """
+    z = np.asarray(z, dtype=float)
+    use = np.ones(z.size, bool) if mask is None else np.asarray(mask, bool)
+    finite = np.isfinite(z)
+    chi2 = float(np.sum(np.where(finite, z, 0.0)[use & finite] ** 2)) + uncovered * int(np.sum(use & ~finite))
+    for idx, u in modes:
+        keep = use[idx] & finite[idx]
+        if not keep.any():
+            continue
+        uk, zk = u[keep], z[idx][keep]
+        b = uk.T @ zk
+        chi2 -= float(b @ np.linalg.solve(np.eye(uk.shape[1]) + uk.T @ uk, b))
+    return chi2

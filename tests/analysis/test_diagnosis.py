@@ -173,6 +173,37 @@ def test_scan_locates_a_planted_run():
     assert w.mean_z > 0
 
 
+def test_scan_with_a_shared_mode_keeps_its_level_on_correlated_nulls():
+    # 300 null data sets whose 12 bins share one mode (a set-up offset of 1.5 sigma, growing along
+    # the sequence like a launch change): the scan that knows the mode keeps its level (3 binomial
+    # standard errors around 5 %); the scan that ignores it does not (it alarms on the mode alone)
+    rng = np.random.default_rng(11)
+    u = np.linspace(0.2, 2.5, 12)[:, None]
+    data = [rng.standard_normal(12) + u[:, 0] * rng.standard_normal() for _ in range(300)]
+    knows = np.array([scan([z], draws=600, seed=i, modes=[u])[1] for i, z in enumerate(data)])
+    ignores = np.array([scan([z], draws=600, seed=i)[1] for i, z in enumerate(data)])
+    assert abs(np.mean(knows < 0.05) - 0.05) < 3 * math.sqrt(0.05 * 0.95 / 300)
+    assert np.mean(ignores < 0.05) > 0.2
+
+
+def test_correlated_chi_square_is_the_full_covariance_one():
+    # Woodbury against the explicit inverse of I + U U^T, with a mask and an uncovered bin
+    rng = np.random.default_rng(3)
+    z = rng.standard_normal(9)
+    u = rng.standard_normal((4, 2))
+    idx = np.array([2, 3, 5, 7])
+    mask = np.ones(9, bool)
+    mask[3] = False
+    z[0] = np.nan
+    cov = np.eye(9)
+    cov[np.ix_(idx, idx)] += u @ u.T
+    keep = mask & np.isfinite(z)
+    expected = float(z[keep] @ np.linalg.solve(cov[np.ix_(keep, keep)], z[keep]))
+    got = unc.correlated_chi_square(z, [(idx, u)], mask, uncovered=25.0)
+    assert got == pytest.approx(expected + 25.0, rel=1e-12)  # bin 0 uncovered: the penalty
+    assert unc.correlated_chi_square(z, [], mask) == pytest.approx(float(np.sum(z[keep] ** 2)) + 25.0)
+
+
 @given(st.lists(st.floats(-5, 5), min_size=1, max_size=15))
 @settings(max_examples=60, deadline=None)
 def test_max_score_is_at_least_every_single_bin(z):
