@@ -101,6 +101,8 @@ class DemResult:
     #: tangent point along its free flight (+ g Δx / v_x), as ``angle_deg`` above horizontal
     #: (the belt's own is ``belt_inclination_deg``), ``speed_mps`` and ``samples``.
     launch: Optional[dict] = None
+    #: The liner maps (:class:`chutecli.analysis.liners.LinerMaps`), set when the outputs are written.
+    liners: Optional[object] = None
 
     def velocity_frame(self) -> pd.DataFrame:
         frames = [t.to_frame() for t in self.tables.values()]
@@ -122,6 +124,8 @@ class DemResult:
             "launch": self.launch,
             "warnings": self.warnings,
         }
+        if self.liners is not None:
+            out["liners"] = self.liners.summary()
         for zone, t in self.tables.items():
             ok = t.valid & (t.n > 0)
             if ok.any():

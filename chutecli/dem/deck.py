@@ -59,6 +59,21 @@ DUMP_COLUMNS = ("id", "x", "y", "z", "vx", "vy", "vz", "radius", "mass")
 DROP_HEIGHT_M = 0.1
 #: Thermo lines per simulated second (the progress bar reads them).
 THERMO_PER_S = 100
+#: Chute surfaces whose stress and Finnie wear LIGGGHTS tracks (``fix mesh/surface/stress``)
+#: and dumps (``dump mesh/vtk``): the liners, not the belts.
+LINER_MESHES = ("hood", "hood_sides", "spoon", "spoon_sides")
+#: Liner dumps per particle dump: the per-facet stress LIGGGHTS dumps is the
+#: instantaneous one of that step, so the time average needs more samples than the
+#: particle tables; a liner dump is a few hundred facets, cheap beside a particle dump.
+LINER_DUMPS_PER_DUMP = 4
+#: The Finnie constant given to the engine (every type pair): the wear it integrates is
+#: then per unit constant, and :mod:`chutecli.analysis.liners` scales it by a stated
+#: liner wear constant afterwards (wear is linear in k), so no wear constant reaches the deck.
+ENGINE_FINNIE_K = 1.0
+#: Liner dumps are ``<prefix><mesh>_<step>.vtk`` in the run folder; forces on each liner
+#: mesh per liner dump are in :data:`LINER_FORCE_FILE`.
+LINER_DUMP_PREFIX = "dumps/liners_"
+LINER_FORCE_FILE = "dumps/liner_forces.txt"
 
 # --------------------------------------------------------------------------- filters
 # One rule for everything written into a deck.  A value reaches the text either
@@ -150,6 +165,8 @@ class MeshEntry:
     type: int
     motion: str
     comment: str
+    #: Tracked by ``fix mesh/surface/stress`` with Finnie wear, dumped by ``dump mesh/vtk``.
+    stressed: bool = False
 
 
 def _processors(n: int, lo, hi, d_max: float) -> tuple[int, int, int]:
@@ -267,11 +284,13 @@ def deck_context(case: Case, meshes: dict[str, TriMesh], *, n_procs: int = 1) ->
             liner = getattr(case, section).liner
             motion = ""
             comment = f"{section}, liner {liner} (wall friction {case.liner(liner).wall_friction:g})"
-        mesh_entries.append(MeshEntry(name, f"meshes/{name}.stl", liner_type[liner], motion, comment))
+        mesh_entries.append(MeshEntry(name, f"meshes/{name}.stl", liner_type[liner], motion, comment,
+                                      stressed=name in LINER_MESHES))
 
     n_steps = int(round(dem.duration_s / dt))
     dump_every = max(1, int(round(dem.dump_interval_s / dt)))
     thermo_every = max(1, int(round(1.0 / THERMO_PER_S / dt)))
+    liner_dump_every = max(1, dump_every // LINER_DUMPS_PER_DUMP)
     mass_flow = fc.mass_flow_kgs
     return {
         "version": __version__,
@@ -307,6 +326,11 @@ def deck_context(case: Case, meshes: dict[str, TriMesh], *, n_procs: int = 1) ->
         # np.frombuffer in the reader; only the columns the analysis and the VTK export read
         "dump_pattern": "dumps/particles_*.bin",
         "dump_columns": DUMP_COLUMNS,
+        "liner_meshes": [e.id for e in mesh_entries if e.stressed],
+        "liner_dump_every": liner_dump_every,
+        "liner_dump_prefix": LINER_DUMP_PREFIX,
+        "liner_force_file": LINER_FORCE_FILE,
+        "finnie_matrix": np.full((mat["n_types"], mat["n_types"]), ENGINE_FINNIE_K),
         "n_steps": n_steps,
         "duration_s": dem.duration_s,
         "dump_interval_s": dem.dump_interval_s,

@@ -100,6 +100,12 @@ class RunManifest(BaseModel):
     mass_flow_kgs: Optional[float] = None
     arcs: dict[Literal["hood", "spoon"], ArcRecord] = Field(default_factory=dict)
     receiving_surface_z_m: Optional[float] = None
+    #: The receiving belt: its speed [m/s], width [m] and incline [deg] (None before belt loads were reduced).
+    receiving_belt_speed_mps: Optional[float] = None
+    receiving_belt_width_m: Optional[float] = None
+    receiving_inclination_deg: Optional[float] = None
+    #: Liner meshes whose stress and Finnie wear the engine tracked and dumped (``dumps/liners_<mesh>_<step>.vtk``).
+    liner_meshes: list[str] = Field(default_factory=list)
     belt_radius_m: Optional[float] = Field(None, gt=0, allow_inf_nan=False)
     inclination_deg: Optional[float] = Field(None, allow_inf_nan=False)
     # bench runs

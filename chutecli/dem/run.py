@@ -14,6 +14,7 @@ from chutecli.dem.engine import DECK_NAME, EngineProfile, Progress, run_and_reco
 from chutecli.dem.manifest import SCHEMA, ArcRecord, RunManifest, new_run_id, write_manifest
 from chutecli.io import output_folder, write_text
 from chutecli.geometry.mesh import write_stl_ascii, write_vtk
+from chutecli.geometry.transfer import receiving_belt_width_m
 from chutecli.spec.model import Case
 
 log = logging.getLogger("chutecli")
@@ -74,6 +75,10 @@ class TransferTemplate:
             coarse_graining=ctx["coarse_graining"],
             arcs=arcs,
             receiving_surface_z_m=c.receiving_conveyor.surface_z_m if c.receiving_conveyor else None,
+            receiving_belt_speed_mps=c.receiving_conveyor.belt_speed_mps if c.receiving_conveyor else None,
+            receiving_belt_width_m=receiving_belt_width_m(c) if c.receiving_conveyor else None,
+            receiving_inclination_deg=c.receiving_conveyor.inclination_deg if c.receiving_conveyor else None,
+            liner_meshes=list(ctx["liner_meshes"]),
             belt_radius_m=c.feed_conveyor.belt_radius_m,
             inclination_deg=c.feed_conveyor.inclination_deg,
             box_lo=tuple(ctx["box_lo"]),

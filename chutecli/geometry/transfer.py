@@ -62,6 +62,7 @@ __all__ = [
     "dem_particle_diameter_m",
     "arc_thetas",
     "transfer_meshes",
+    "receiving_belt_width_m",
     "domain_bounds",
 ]
 
@@ -206,10 +207,15 @@ def _receiving_belt(case: Case, exits: dict[str, NDArray[np.float64]], upstream_
     d = np.array([math.cos(alpha), math.sin(alpha)])
     start = np.array([x_pivot, rc.surface_z_m]) + (x_start - x_pivot) / math.cos(alpha) * d
     end = np.array([x_pivot, rc.surface_z_m]) + case.dem.receiving_length_m * d
+    mesh = extrude_xz("receiving_belt", np.array([start, end]), receiving_belt_width_m(case) / 2)
+    return orient_facets(mesh, (0.0, 0.0, 1.0))
+
+
+def receiving_belt_width_m(case: Case) -> float:
+    """Width of the receiving belt's surface in the model [m]: the widest of the feed belt and the chutes."""
     widths = [case.feed_conveyor.belt_width_m]
     widths += [arc.width_m for arc in (case.hood, case.spoon) if arc is not None]
-    mesh = extrude_xz("receiving_belt", np.array([start, end]), max(widths) / 2)
-    return orient_facets(mesh, (0.0, 0.0, 1.0))
+    return float(max(widths))
 
 
 def transfer_meshes(case: Case, *, free_stream_reach_m: float | None = None) -> dict[str, TriMesh]:

@@ -51,6 +51,17 @@ def write_flow_outputs(result, recordings, out: Path) -> list[Path]:
     return files
 
 
+def _liner_outputs(result) -> list[Path]:
+    """liners.csv, liners.vtu and liners.png of a run whose deck tracked the liners (none for older runs)."""
+    from chutecli.analysis.liners import reduce_liners, write_liner_outputs
+
+    maps = reduce_liners(result.directory, result.manifest, result.steady_from_s, result.steady_to_s)
+    if maps is None:
+        return []
+    result.liners = maps
+    return write_liner_outputs(maps, result.directory)
+
+
 def write_dem_outputs(result) -> list[Path]:
     """dem_velocity.csv, dem_trajectory.csv, summary.json and particles/*.vtk of a DEM run."""
     from chutecli.analysis.dem_reduce import write_particles_vtk
@@ -64,6 +75,7 @@ def write_dem_outputs(result) -> list[Path]:
     files = [write_csv(d / "dem_velocity.csv", result.velocity_frame())]
     env = result.envelope.to_frame() if result.envelope is not None else pd.DataFrame(columns=["x_m", "z_lower_m", "z_upper_m"])
     files.append(write_csv(d / "dem_trajectory.csv", env))
+    liner_files = _liner_outputs(result)
     files.append(write_json(d / "summary.json", result.summary()))
     dt = result.manifest.timestep_s
     # Pick the steady frames by file name, so only the ten written are parsed again.
@@ -74,6 +86,7 @@ def write_dem_outputs(result) -> list[Path]:
         written = [write_particles_vtk(frame, particles / f"particles_{frame.timestep}.vtk")
                    for path in steady[:: max(1, len(steady) // 10)] for frame in iter_frames(path)]
     files += [d / "particles" / p.name for p in written]
+    files += liner_files
     # Last: the manifest names these tables and particle files as this run's (readers
     # check it), and a legacy manifest gets its run id now.
     result.manifest = record_tables(d, result.manifest, files)

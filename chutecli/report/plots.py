@@ -148,3 +148,44 @@ def plot_flow(result, recordings, path: Path) -> None:
     fig.tight_layout()
     fig.savefig(path, format="png", **_STYLE)
     plt.close(fig)
+
+
+#: What :func:`plot_liner_maps` draws along θ, one panel each: column, axis label, scale to the unit shown.
+LINER_PANELS = (
+    ("normal_pressure_pa", "normal pressure [kPa]", 1e-3),
+    ("shear_stress_pa", "shear stress [kPa]", 1e-3),
+    ("wear_power_wm2", "Finnie wear power per unit k [W/m²]", 1.0),
+)
+
+
+def plot_liner_maps(facets, path: Path, *, analytic=None) -> None:
+    """Liner loads along θ: the facets of each arc's strip (area-weighted over the width), with each peak marked.
+
+    ``analytic`` maps a panel's column to ``{mesh: (theta_deg, values)}`` curves drawn
+    dashed beside the DEM (the analytic counterparts of :mod:`chutecli.physics.liner_loads`).
+    """
+    strips = [m for m in ("hood", "spoon") if (facets["mesh"] == m).any()]
+    fig, axes = plt.subplots(len(LINER_PANELS), 1, figsize=(7, 8), sharex=True)
+    for ax, (column, label, scale) in zip(axes, LINER_PANELS):
+        for mesh in strips:
+            rows = facets[facets["mesh"] == mesh]
+            theta = rows["theta_deg"].round(3)
+            weighted = (rows[column] * rows["area_m2"]).groupby(theta).sum() / rows["area_m2"].groupby(theta).sum()
+            ax.plot(weighted.index, weighted.to_numpy() * scale, "o-", ms=3, color=SURFACE_COLOURS[mesh], label=f"{mesh} (DEM)")
+            if len(weighted) and np.isfinite(weighted.to_numpy()).any():
+                i = int(np.nanargmax(weighted.to_numpy()))
+                ax.annotate(f"peak {weighted.iloc[i] * scale:.3g} at θ = {weighted.index[i]:.0f}°",
+                            (weighted.index[i], weighted.iloc[i] * scale), textcoords="offset points", xytext=(5, 5),
+                            fontsize=7, color=SURFACE_COLOURS[mesh])
+            curve = (analytic or {}).get(column, {}).get(mesh)
+            if curve is not None:
+                ax.plot(curve[0], np.asarray(curve[1]) * scale, "--", color=SURFACE_COLOURS[mesh], label=f"{mesh} (analytic)")
+        ax.set_ylabel(label, fontsize=8)
+        ax.grid(alpha=0.3)
+        if strips:
+            ax.legend(fontsize=7)
+    axes[-1].set_xlabel("θ [deg] (Roberts' angle from each arc's centre)")
+    fig.suptitle("Liner loads over the steady window (DEM)", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, format="png", **_STYLE)
+    plt.close(fig)

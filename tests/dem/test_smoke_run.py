@@ -147,3 +147,42 @@ def test_ctrl_c_stops_the_engine_and_keeps_the_logs(tmp_path, signal_name, n_pro
         except OSError:
             pass
     assert in_run_dir == []
+
+
+def test_liner_maps_written_and_per_facet_forces_sum_to_the_engine_total(run_dir):
+    """liners.csv / liners.vtu / liners.png are written and registered; on every liner dump the
+    per-facet forces (stress components x area, dumped with 12 digits) summed over each mesh equal
+    the stress module's own total force (f_<mesh>[1..3], printed by fix ave/time with 6 significant
+    digits): tolerance 1e-5 of the larger of the component and 1 mN, twice the printing's rounding."""
+    import meshio
+
+    from chutecli.analysis.liners import LINER_COLUMNS, engine_forces, liner_dump_files, read_liner_dump
+
+    m = json.loads((run_dir / "run.json").read_text())
+    assert m["liner_meshes"] == ["hood", "hood_sides", "spoon", "spoon_sides"]
+    for name in ("liners.csv", "liners.vtu", "liners.png"):
+        assert name in m["tables"]["files"], name
+    facets = pd.read_csv(run_dir / "liners.csv")
+    assert tuple(facets.columns) == LINER_COLUMNS
+    vtu = meshio.read(run_dir / "liners.vtu")
+    assert len(vtu.cells_dict["triangle"]) == len(facets)
+    assert np.allclose(vtu.cell_data_dict["normal_pressure_pa"]["triangle"], facets["normal_pressure_pa"])
+    forces = engine_forces(run_dir, m["liner_meshes"]).set_index("step")
+    loaded = 0
+    for mesh in m["liner_meshes"]:
+        for path in liner_dump_files(run_dir, mesh)[::5]:
+            dump = read_liner_dump(path, mesh)
+            engine = forces.loc[dump.step, [f"{mesh}_f{c}_n" for c in "xyz"]].to_numpy(dtype=float)
+            assert np.all(np.abs(dump.force_n - engine) <= 1e-5 * np.maximum(np.abs(engine), 1e-3)), (mesh, dump.step)
+            loaded += np.abs(engine).max() > 0.1
+    assert loaded > 20  # the check compared loaded meshes, not empty ones
+
+
+def test_hood_peak_pressure_where_the_stream_meets_it(run_dir):
+    """The hood's highest width-averaged normal pressure is where the stream meets the hood: the
+    measured impact θ = 47 deg (chute_flow.hood_entry) to within 6 deg, the footprint of a stream
+    two to three 10 mm spheres thick meeting the 0.66 m hood at a grazing angle."""
+    facets = pd.read_csv(run_dir / "liners.csv")
+    hood = facets[facets["mesh"] == "hood"]
+    by_theta = (hood.normal_pressure_pa * hood.area_m2).groupby(hood.theta_deg.round(3)).sum()
+    assert abs(by_theta.idxmax() - load_case(SMOKE).chute_flow.hood_entry.theta_deg) < 6
