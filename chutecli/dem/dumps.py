@@ -42,17 +42,20 @@ from pathlib import Path
 from typing import Iterator
 
 import numpy as np
-import pandas as pd
 
 from chutecli.errors import RunError
 
 _FRAME = re.compile(rb"ITEM: TIMESTEP\s*\n")
+_DIGITS = re.compile(r"\d+")
 _DUMP_NAME = re.compile(r"^particles_(\d+)\.(dump|bin)$")
 #: File holding the column names of binary dumps, in the dump folder.
 COLUMNS_FILE = "columns.txt"
-_BIN_HEADER = np.dtype([("timestep", "<i8"), ("n_atoms", "<i8"), ("triclinic", "<i4"), ("boundary", "<i4", (6,)),
-                        ("box", "<f8", (6,))])
-_BIN_HEADER_TRICLINIC = np.dtype(_BIN_HEADER.descr[:-1] + [("box", "<f8", (9,))])
+#: A binary frame's fixed head: the header, then the column count and the number of chunks.
+_BIN_FRAME_HEAD = np.dtype([("timestep", "<i8"), ("n_atoms", "<i8"), ("triclinic", "<i4"), ("boundary", "<i4", (6,)),
+                            ("box", "<f8", (6,)), ("size_one", "<i4"), ("n_chunks", "<i4")])
+_BIN_FRAME_HEAD_TRICLINIC = np.dtype([("timestep", "<i8"), ("n_atoms", "<i8"), ("triclinic", "<i4"),
+                                      ("boundary", "<i4", (6,)), ("box", "<f8", (9,)), ("size_one", "<i4"),
+                                      ("n_chunks", "<i4")])
 
 
 class DumpError(RunError, ValueError):
@@ -91,6 +94,8 @@ def _parse_block(body: bytes, n_rows: int, n_cols: int) -> np.ndarray | None:
     layout about three times faster than ``np.fromstring`` (see ``make bench``).  Any
     other whitespace falls back to numpy's whitespace-agnostic parser.
     """
+    import pandas as pd  # here: a run that only writes binary dumps never needs it
+
     try:
         frame = pd.read_csv(io.BytesIO(body), sep=" ", header=None, usecols=range(n_cols), dtype=np.float64,
                             engine="c", na_filter=True)
@@ -205,10 +210,25 @@ def dump_columns(directory: str | Path) -> list[str]:
     return names
 
 
+def _read_file(path: Path) -> np.ndarray:
+    """The bytes of a file, read into one array (no file stays open: a memory map would hold a
+    descriptor per frame a caller keeps)."""
+    try:
+        data = np.fromfile(path, dtype=np.uint8)
+    except OSError as exc:
+        raise DumpError(path, f"cannot read the dump ({exc.strerror or exc})") from None
+    if not data.size:
+        raise DumpError(path, "not a LIGGGHTS dump (the file is empty)")
+    return data
+
+
 def iter_binary_frames(path: str | Path, columns: list[str] | None = None) -> Iterator[DumpFrame]:
     """Every frame of one binary dump file (``.bin``), in file order.
 
-    ``columns`` defaults to the names in the file's folder (:func:`dump_columns`).
+    ``columns`` defaults to the names in the file's folder (:func:`dump_columns`).  The file
+    is read in one call and each frame's values are one ``np.frombuffer`` view (one per chunk,
+    i.e. per writing process, joined only when there are several): no per-atom Python and,
+    for a single chunk, no copy.  The columns are strided views of the frame's table.
 
     Raises
     ------
@@ -217,26 +237,19 @@ def iter_binary_frames(path: str | Path, columns: list[str] | None = None) -> It
     """
     path = Path(path)
     names = columns if columns is not None else dump_columns(path.parent)
-    try:
-        # np.fromfile reads straight into an array; every column below is a view into it
-        data = np.fromfile(path, dtype=np.uint8)
-    except OSError as exc:
-        raise DumpError(path, f"cannot read the dump ({exc.strerror or exc})") from None
-    if not data.size:
-        raise DumpError(path, "not a LIGGGHTS dump (the file is empty)")
-    pos = 0
-    while pos < data.size:
+    data = _read_file(path)
+    source = str(path)
+    pos, end = 0, data.size
+    while pos < end:
         try:
             triclinic = int(np.frombuffer(data, "<i4", 1, pos + 16)[0])
-            head_type = _BIN_HEADER_TRICLINIC if triclinic else _BIN_HEADER
-            head = np.frombuffer(data, head_type, 1, pos)[0]
+            head_type = _BIN_FRAME_HEAD_TRICLINIC if triclinic else _BIN_FRAME_HEAD
+            timestep, n, _, _, box, size_one, n_chunks = np.frombuffer(data, head_type, 1, pos)[0].item()
             pos += head_type.itemsize
-            size_one, n_chunks = (int(v) for v in np.frombuffer(data, "<i4", 2, pos))
-            pos += 8
             if size_one != len(names):
-                raise DumpError(path, f"frame at step {int(head['timestep'])} has {size_one} columns, "
+                raise DumpError(path, f"frame at step {timestep} has {size_one} columns, "
                                       f"{len(names)} named in {COLUMNS_FILE} ({' '.join(names)})")
-            if n_chunks < 0 or int(head["n_atoms"]) < 0:
+            if n_chunks < 0 or n < 0:
                 raise ValueError("negative counts")
             parts = []
             for _ in range(n_chunks):
@@ -246,16 +259,14 @@ def iter_binary_frames(path: str | Path, columns: list[str] | None = None) -> It
         except ValueError as exc:  # frombuffer past the end (or a negative count): a truncated file
             raise DumpError(path, f"truncated or damaged binary dump at byte {pos} ({exc})") from None
         values = parts[0] if len(parts) == 1 else np.concatenate(parts) if parts else np.empty(0)
-        n = int(head["n_atoms"])
         if values.size != n * size_one:
-            raise DumpError(path, f"frame at step {int(head['timestep'])} holds {values.size} values, "
+            raise DumpError(path, f"frame at step {timestep} holds {values.size} values, "
                                   f"expected {n} atoms x {size_one} columns")
         table = values.reshape(n, size_one)
-        box = head["box"]
+        xlo, xhi, ylo, yhi, zlo, zhi = box.tolist()[:6]
         # columns are strided views of the frame (no copy): the reduction only indexes them
-        yield DumpFrame(int(head["timestep"]), (float(box[0]), float(box[2]), float(box[4])),
-                        (float(box[1]), float(box[3]), float(box[5])),
-                        {name: table[:, i] for i, name in enumerate(names)}, str(path))
+        yield DumpFrame(timestep, (xlo, ylo, zlo), (xhi, yhi, zhi),
+                        {name: table[:, i] for i, name in enumerate(names)}, source)
 
 
 def iter_frames(path: str | Path, columns: list[str] | None = None) -> Iterator[DumpFrame]:
@@ -295,7 +306,7 @@ def read_dump(path: str | Path) -> list[DumpFrame]:
 
 def dump_step(path: str | Path) -> int:
     """Time step in a dump file's name (``particles_<step>.dump``), -1 if none."""
-    digits = re.findall(r"\d+", Path(path).stem)
+    digits = _DIGITS.findall(path.stem if isinstance(path, Path) else Path(path).stem)
     return int(digits[-1]) if digits else -1
 
 
@@ -346,9 +357,10 @@ def read_series(directory: str | Path, pattern: str | None = None) -> Iterator[D
     # the column names of binary dumps once for the series, not once per file
     columns = dump_columns(directory) if any(p.suffix == ".bin" for p in files) else None
     for path in files:
+        named_step = dump_step(path)
         for i, frame in enumerate(iter_frames(path, columns if path.suffix == ".bin" else None)):
-            if i == 0 and frame.timestep != dump_step(path):
-                raise DumpError(path, f"the file name says step {dump_step(path)}, its first frame is step "
+            if i == 0 and frame.timestep != named_step:
+                raise DumpError(path, f"the file name says step {named_step}, its first frame is step "
                                       f"{frame.timestep} (renamed or mixed-up dump)", 2)
             if frame.timestep <= last:
                 raise DumpError(path, f"time step {frame.timestep} does not follow step {last} of the series",
