@@ -88,42 +88,72 @@ def steady_cost(screen: Path, t_from: float = 0.7) -> float:
     return float((sel[-1, 3] - sel[0, 3]) / (sel[-1, 1] - sel[0, 1]))
 
 
-def binary_read(directory: Path) -> tuple[float, float, float, int]:
-    """(GB read, GB/s chute's reader, GB/s np.fromfile, frames) over a run's binary dumps."""
+#: Interleaved repeats of each reading figure (chute's reader, then np.fromfile, and again).
+READ_REPEATS = 9
+
+
+def binary_read(directory: Path, repeats: int = READ_REPEATS) -> dict:
+    """Reading a run's binary dumps: chute's reader (``read_series``, as the reduction reads them:
+    every frame's bytes in memory, its columns as arrays) against ``np.fromfile`` on the same
+    files, both from the page cache.  Both read eagerly (the reader reads each file with
+    ``np.fromfile``, no memory map), so neither defers its work to a later touch.
+
+    Returned: ``gb`` read, ``frames``, and per reader the median GB/s over ``repeats``
+    interleaved repeats, by CPU time of this process (``*_cpu``: what reading costs, which the
+    neighbours' load barely changes) and by wall time (``*_wall``: which on a shared machine
+    measures the neighbours too).
+    """
     from chutecli.dem.dumps import dump_files, read_series
 
     files = [f for f in dump_files(directory) if f.suffix == ".bin"]
     if not files:
-        return 0.0, 0.0, 0.0, 0
+        return {"gb": 0.0, "frames": 0}
     size = sum(f.stat().st_size for f in files) / 1e9
-    for f in files:  # both readers from the page cache
-        np.fromfile(f, dtype=np.uint8)
-    t0 = time.perf_counter()
-    n = sum(1 for _ in read_series(directory))  # as the reduction reads them
-    t_read = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    for f in files:
-        np.fromfile(f, dtype=np.uint8)
-    t_raw = time.perf_counter() - t0
-    return size, size / t_read, size / t_raw, n
+
+    def chute() -> int:
+        return sum(1 for _ in read_series(directory))
+
+    def raw() -> int:
+        for f in files:
+            np.fromfile(f, dtype=np.uint8)
+        return len(files)
+
+    n = chute()  # warm the page cache
+    times: dict[str, list] = {"chute": [], "fromfile": []}
+    for _ in range(repeats):
+        for name, fn in (("chute", chute), ("fromfile", raw)):
+            c0, w0 = time.process_time(), time.perf_counter()
+            fn()
+            times[name].append((time.process_time() - c0, time.perf_counter() - w0))
+    out = {"gb": size, "frames": n}
+    for name, t in times.items():
+        t = np.array(t)
+        out[f"{name}_cpu"], out[f"{name}_wall"] = size / np.median(t[:, 0]), size / np.median(t[:, 1])
+    return out
 
 
-def reduction_peak_mb(run_dir: Path) -> tuple[float, float, float]:
-    """(peak MB of reduce_run, peak MB of holding every frame, MB of the largest frame)."""
+def _traced_peak_mb(func) -> float:
+    """Peak MB that ``func()`` allocates (``tracemalloc``; numpy's buffers are traced)."""
+    tracemalloc.start()
+    try:
+        func()
+        return tracemalloc.get_traced_memory()[1] / 1e6
+    finally:
+        tracemalloc.stop()
+
+
+def reduction_peak_mb(run_dir: Path) -> dict:
+    """Peak MB of ``reduce_run`` (streaming), of ``reduce_run(keep_samples=True)`` (the samples
+    kept, as the reduction did for every run before), and of holding every frame; the largest
+    frame's MB."""
     from chutecli.analysis.dem_reduce import reduce_run
     from chutecli.dem.dumps import read_series
 
-    tracemalloc.start()
-    reduce_run(run_dir)
-    _, peak_stream = tracemalloc.get_traced_memory()
-    tracemalloc.stop()
-    tracemalloc.start()
-    frames = list(read_series(run_dir / "dumps"))
-    _, peak_all = tracemalloc.get_traced_memory()
-    tracemalloc.stop()
-    biggest = max(sum(c.nbytes for c in f.columns.values()) for f in frames)
-    del frames
-    return peak_stream / 1e6, peak_all / 1e6, biggest / 1e6
+    out = {"streaming": _traced_peak_mb(lambda: reduce_run(run_dir)),
+           "samples_kept": _traced_peak_mb(lambda: reduce_run(run_dir, keep_samples=True)),
+           "every_frame": _traced_peak_mb(lambda: list(read_series(run_dir / "dumps")))}
+    out["largest_frame"] = max(sum(c.nbytes for c in f.columns.values()) for f in read_series(run_dir / "dumps")) / 1e6
+    return out
 
 
 def largest_binary_run() -> Path | None:
@@ -202,13 +232,16 @@ def main() -> None:
         for label, run_dir in (("smoke run", tmp / "w"), ("largest binary run in out/", largest_binary_run())):
             if run_dir is None:
                 continue
-            gb, rate, raw, n = binary_read(run_dir / "dumps")
-            if n:
-                print(f"binary dump reading ({label}, {run_dir.name}): {n} frames, {1000 * gb:.1f} MB: "
-                      f"{rate:.2f} GB/s (np.fromfile on the same bytes {raw:.2f} GB/s)")
-            stream, held, frame = reduction_peak_mb(run_dir)
-            print(f"reduction peak memory ({label}): {stream:.1f} MB streaming against {held:.1f} MB holding every "
-                  f"frame; largest frame {frame:.1f} MB (peak = {stream / frame:.1f} frames)")
+            r = binary_read(run_dir / "dumps")
+            if r["frames"]:
+                print(f"binary dump reading ({label}, {run_dir.name}): {r['frames']} frames, {1000 * r['gb']:.1f} MB, "
+                      f"median of {READ_REPEATS} interleaved repeats: chute {r['chute_cpu']:.2f} "
+                      f"GB/s of CPU time ({r['chute_wall']:.2f} GB/s wall), np.fromfile on the same bytes "
+                      f"{r['fromfile_cpu']:.2f} GB/s ({r['fromfile_wall']:.2f} wall); load {os.getloadavg()[0]:.1f}")
+            m = reduction_peak_mb(run_dir)
+            print(f"reduction peak memory ({label}): {m['streaming']:.1f} MB streaming, {m['samples_kept']:.1f} MB with "
+                  f"the samples kept, {m['every_frame']:.1f} MB holding every frame; largest frame "
+                  f"{m['largest_frame']:.1f} MB (streaming peak = {m['streaming'] / m['largest_frame']:.1f} frames)")
 
         # the 5 mm, 2 t/h transfer on 2 processes
         transfer = ROOT / "cases" / "dem" / "bench_transfer_5mm_2tph.yaml"

@@ -83,7 +83,7 @@ def main(argv=None) -> int:
     baseline = read_dem_results(args.runs / BASELINE)
     rows = []
     for truth, (what, expected) in TRUTHS.items():
-        result = reduce_run(args.runs / truth)
+        result = reduce_run(args.runs / truth, keep_samples=True)
         for seed in range(1, args.seeds + 1):
             folder = args.work / f"{truth}_s{seed}"
             rec = synthesize(result, np.random.default_rng(seed), SamplingSettings())

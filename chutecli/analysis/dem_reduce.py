@@ -16,14 +16,18 @@
   upper limit (1st and 99th percentile) of z per x bin; for parcels, shifted inwards by
   parcel radius minus particle radius (the centres of the outermost physical particles).
 * **Mass balance**: inserted, in the domain, delivered to the sink, lost.
-* **Samples kept**: the individual liner-layer samples (particle id, time, angle,
-  speed) and free-stream points (id, time, x, z) behind the tables and the envelope,
-  so that a rig's way of recording can be replayed on the run
-  (:mod:`chutecli.analysis.synth`).  They cost a few columns more than the arrays the
-  reduction holds anyway.
-* **Streaming**: the dumps are read twice, one frame after the other (the flow and
-  the steady window first, then the layers and the free stream), so at most two frames
-  are in memory whatever the length of the run (``make bench`` measures the peak).
+* **Streaming**: the dumps are read twice, one frame after the other (the flow, the
+  steady window and where the stream first meets a surface; then the layers and the
+  free stream), and the tables and the envelope are accumulated as the frames come:
+  per 5 deg bin its count, mean, spread and extremes (:class:`~chutecli.analysis.binning.SpeedBins`),
+  per envelope bin the free-stream points counted in z cells of ``ENVELOPE_Z_RESOLUTION_M``
+  (:class:`EnvelopeCounts`; each percentile within half a cell, 0.05 mm, of the exact one).
+  Memory is two frames plus the bins, whatever the length of the run (``make bench``
+  measures the peak), plus one number per particle that has met a surface (its x).
+* **Samples kept** on request (``keep_samples=True``): the individual liner-layer
+  samples (particle id, time, angle, speed) and free-stream points (id, time, x, z)
+  behind the tables and the envelope, so that a rig's way of recording can be replayed
+  on the run (:mod:`chutecli.analysis.synth`).  They grow with the run.
 """
 
 from __future__ import annotations
@@ -36,7 +40,7 @@ from typing import Optional
 import numpy as np
 import pandas as pd
 
-from chutecli.analysis.binning import bin_speeds
+from chutecli.analysis.binning import SpeedBins
 from chutecli.constants import G
 from chutecli.dem.coarse_graining import AnalysisLengths, analysis_lengths
 from chutecli.dem.dumps import DumpError, DumpFrame, read_series
@@ -73,6 +77,10 @@ ENVELOPE_MIN_BIN_M = 0.01
 #: Fewest free-stream points for an envelope, and per bin for its percentiles.
 ENVELOPE_MIN_POINTS = 20
 ENVELOPE_MIN_BIN_POINTS = 10
+#: Height of the z cells the streaming envelope counts points in [m]: a percentile read from
+#: the counts lies within half a cell (0.05 mm) of the exact one, 200 times below the 10 mm
+#: the envelope is validated to across coarse-graining factors (docs/coarse-graining.md).
+ENVELOPE_Z_RESOLUTION_M = 1e-4
 #: Dump columns the reduction reads.
 REQUIRED_COLUMNS = ("id", "x", "y", "z", "vx", "vz", "mass")
 
@@ -91,10 +99,11 @@ class DemResult:
     n_frames_used: int
     warnings: list[str] = field(default_factory=list)
     #: Per zone, every liner-layer sample of the steady window, the rows ``tables`` bins:
-    #: ``id`` (particle id), ``t_s`` [s], ``theta_deg`` [deg], ``speed_mps`` [m/s].
+    #: ``id`` (particle id), ``t_s`` [s], ``theta_deg`` [deg], ``speed_mps`` [m/s]
+    #: (``reduce_run(keep_samples=True)``; empty otherwise).
     layer_samples: dict[str, pd.DataFrame] = field(default_factory=dict)
     #: The free-stream points the envelope is taken from (after the first-contact cut):
-    #: ``id``, ``t_s`` [s], ``x_m`` [m], ``z_m`` [m]; None for a result built without them.
+    #: ``id``, ``t_s`` [s], ``x_m`` [m], ``z_m`` [m]; None unless ``keep_samples=True``.
     free_points: Optional[pd.DataFrame] = None
     #: How the stream leaves the feed belt: the mean velocity of the free stream over the
     #: first LAUNCH_WINDOW_M past the tangent point, each sample's v_z carried back to the
@@ -183,8 +192,15 @@ def _zone_layer(frame: DumpFrame, arc: dict, kind: str, layer_m: float):
     return theta, layer, inside, r
 
 
-def _arc_flows(a: DumpFrame, b: DumpFrame, arcs: dict, sections: list[str], z_level: float) -> dict[str, float]:
-    """Mass [kg] crossing each section (an arc's middle, or the level z) from frame a to frame b."""
+def _zones(frame: DumpFrame, arcs: dict, layer_m: float) -> dict[str, tuple]:
+    """Per arc, :func:`_zone_layer` of a frame (θ, layer, inside, r), computed once per frame."""
+    return {kind: _zone_layer(frame, arc, kind, layer_m) for kind, arc in arcs.items()}
+
+
+def _arc_flows(a: DumpFrame, b: DumpFrame, zones_a: dict, zones_b: dict, arcs: dict, sections: list[str],
+               z_level: float) -> dict[str, float]:
+    """Mass [kg] crossing each section (an arc's middle, or the level z) from frame a to frame b
+    (``zones_a``, ``zones_b``: their :func:`_zones`)."""
     common, ia, ib = np.intersect1d(a["id"], b["id"], assume_unique=True, return_indices=True)
     out = {name: 0.0 for name in sections}
     if common.size == 0:
@@ -195,8 +211,8 @@ def _arc_flows(a: DumpFrame, b: DumpFrame, arcs: dict, sections: list[str], z_le
         else:
             arc = arcs[name]
             mid = 0.5 * (arc["theta_start_deg"] + arc["theta_end_deg"])
-            ta, _, ina, _ = _zone_layer(a, arc, name, arc["radius_m"])
-            tb, _, inb, _ = _zone_layer(b, arc, name, arc["radius_m"])
+            ta, _, ina, _ = zones_a[name]
+            tb, _, inb, _ = zones_b[name]
             sign = 1.0 if name == "hood" else -1.0  # the hood runs towards decreasing θ
             crossed = (sign * ta[ia] > sign * mid) & (sign * tb[ib] <= sign * mid) & ina[ia] & inb[ib]
         out[name] = float(np.sum(b["mass"][ib][crossed]))
@@ -223,10 +239,12 @@ class _RunFrame:
 
 @dataclass
 class _FlowSeries:
-    """Pass 1: frame times [s], mass flow [kg/s] through each section, the mass in the last frame [kg]."""
+    """Pass 1: frame times [s], mass flow [kg/s] through each section, the mass in the last frame [kg],
+    and the x [m] at which each particle first met a surface."""
     times_s: np.ndarray
     flows_kgs: dict[str, np.ndarray]
     last_mass_kg: float
+    first_contact_x: np.ndarray
 
 
 @dataclass
@@ -236,24 +254,136 @@ class _Window:
     flow_kgs: np.ndarray  # the flow reported with the result (through the first section)
 
 
+class _Contacts:
+    """Who has met a surface (a liner, or the receiving belt) so far, frame by frame.
+
+    Only ids of the current frame are kept: a particle leaves the dumps for good (the
+    sink deletes it), so the set stays as large as a frame whatever the run's length."""
+
+    def __init__(self, run: _RunFrame) -> None:
+        self.run = run
+        self.touched = np.array([], dtype=float)
+        #: Per frame, the x of the particles meeting their first surface in it.
+        self.first_contact_x: list[np.ndarray] = []
+
+    def update(self, f: DumpFrame, zones: dict) -> np.ndarray:
+        """The frame's particles that have met a surface by now (``zones``: its :func:`_zones`)."""
+        run, ids = self.run, f["id"]
+        near_m = run.lengths.near_m
+        near = np.zeros(ids.size, dtype=bool)
+        for kind, arc in run.arcs.items():
+            _, _, inside, r = zones[kind]
+            near |= inside & (arc["radius_m"] - r <= near_m)
+        was_touched = np.isin(ids, self.touched, assume_unique=True)
+        if run.arcs and near.any():
+            fresh = near & ~was_touched
+            self.first_contact_x.append(f["x"][fresh])
+            was_touched |= fresh
+        receiving_z = run.manifest.receiving_surface_z_m
+        if receiving_z is not None:
+            # Landed on the receiving belt (or below it): no longer free stream, even if it
+            # bounces up again.  A thick stream's outer particles never come near the
+            # liner, so without this they would pass for free stream on the belt.
+            landed = (f["z"] <= receiving_z + near_m) & ~was_touched
+            if not run.arcs:
+                # a hoodless run's stream ends where it lands, as a transfer's ends at the hood
+                self.first_contact_x.append(f["x"][landed])
+            was_touched |= landed
+        self.touched = ids[was_touched]
+        return was_touched
+
+
+class EnvelopeCounts:
+    """The free stream's points counted per x bin and z cell, added frame by frame.
+
+    Memory is the occupied cells (the stream's area over a cell's), not the points.  The
+    percentiles of z per bin are read from the cumulative counts with
+    ``np.percentile``'s linear interpolation between order statistics, each order
+    statistic taken at its cell's centre: within half a cell of the exact value.
+
+    Parameters
+    ----------
+    bin_width_m : width of the x bins [m]; bins are [k w, (k + 1) w)
+    z_resolution_m : height of the z cells [m]
+    """
+
+    #: z cells per x bin in the packed key (z up to ±2^31 cells, ±215 km at 0.1 mm).
+    _CELLS = 2 ** 32
+
+    def __init__(self, bin_width_m: float, z_resolution_m: float = ENVELOPE_Z_RESOLUTION_M) -> None:
+        self.bin_width_m = float(bin_width_m)
+        self.z_resolution_m = float(z_resolution_m)
+        self._keys = np.array([], dtype=np.int64)
+        self._counts = np.array([], dtype=np.int64)
+
+    def add(self, x: np.ndarray, z: np.ndarray) -> None:
+        if not np.size(x):
+            return
+        ix = np.floor(np.asarray(x) / self.bin_width_m).astype(np.int64)
+        iz = np.floor(np.asarray(z) / self.z_resolution_m).astype(np.int64) + self._CELLS // 2
+        keys, cell = np.unique(np.concatenate([self._keys, ix * self._CELLS + iz]), return_inverse=True)
+        # float weights count exactly up to 2^53 points
+        self._counts = np.bincount(cell, np.concatenate([self._counts, np.ones(ix.size, dtype=np.int64)]),
+                                   minlength=keys.size).astype(np.int64)
+        self._keys = keys
+
+    @property
+    def n_points(self) -> int:
+        return int(self._counts.sum())
+
+    @property
+    def n_cells(self) -> int:
+        return int(self._keys.size)
+
+    def envelope(self, source: str, *, edge_offset_m: float = 0.0,
+                 percentiles: tuple[float, float] = ENVELOPE_PERCENTILES) -> Optional[Envelope]:
+        """Lower and upper limit per bin of ENVELOPE_MIN_BIN_POINTS or more points (None below
+        ENVELOPE_MIN_POINTS in all), each moved outwards by ``edge_offset_m`` [m]."""
+        if self.n_points < ENVELOPE_MIN_POINTS:
+            return None
+        bins = self._keys // self._CELLS
+        z_centres = ((self._keys % self._CELLS) - self._CELLS // 2 + 0.5) * self.z_resolution_m
+        starts = np.flatnonzero(np.r_[True, bins[1:] != bins[:-1]])
+        xs, lo, hi = [], [], []
+        for start, end in zip(starts, np.r_[starts[1:], bins.size]):
+            cumulative = np.cumsum(self._counts[start:end])
+            n = int(cumulative[-1])
+            if n < ENVELOPE_MIN_BIN_POINTS:  # too few samples for a percentile
+                continue
+            zc = z_centres[start:end]
+
+            def order_statistic(k: np.ndarray) -> np.ndarray:  # the k-th smallest (0-based), at its cell's centre
+                return zc[np.searchsorted(cumulative, k, side="right")]
+
+            rank = np.asarray(percentiles) / 100.0 * (n - 1)
+            below = np.floor(rank)
+            z_lo, z_hi = order_statistic(below), order_statistic(np.minimum(below + 1, n - 1))
+            value = z_lo + (rank - below) * (z_hi - z_lo)
+            xs.append((bins[start] + 0.5) * self.bin_width_m)
+            lo.append(value[0] - edge_offset_m)
+            hi.append(value[1] + edge_offset_m)
+        if not xs:
+            return None
+        return Envelope(np.array(xs), np.array(lo), np.array(hi), source=source)
+
+
 @dataclass
 class _LayerPass:
-    """Pass 2, as the frames come: liner-layer samples per zone, free-stream points, launch sums."""
-    thetas: dict[str, list]
-    speeds: dict[str, list]
-    ids: dict[str, list]
-    times: dict[str, list]
-    first_contact_x: list = field(default_factory=list)
-    free_x: list = field(default_factory=list)
-    free_z: list = field(default_factory=list)
-    free_id: list = field(default_factory=list)
-    free_t: list = field(default_factory=list)
+    """Pass 2, as the frames come: liner-layer bins per zone, the free stream's counts, launch sums,
+    and the samples behind them when they are kept."""
+    bins: dict[str, SpeedBins]
+    envelope: EnvelopeCounts
+    keep_samples: bool = False
+    #: Per zone, the liner-layer samples' columns (id, t, θ, speed), one array per frame (kept samples only).
+    layer_samples: dict[str, list] = field(default_factory=dict)
+    #: The free-stream points' columns (id, t, x, z), one array per frame (kept samples only).
+    free_points: list = field(default_factory=list)
     launch_sum: np.ndarray = field(default_factory=lambda: np.zeros(3))  # sum of vx, sum of vz, count
     frames_used: int = 0
 
 
 def reduce_run(directory: str | Path, *, steady_from_s: Optional[float] = None,
-               layer_depth_m: Optional[float] = None) -> DemResult:
+               layer_depth_m: Optional[float] = None, keep_samples: bool = False) -> DemResult:
     """Read a run's dumps and reduce them (see the module docstring).
 
     Parameters
@@ -269,6 +399,10 @@ def reduce_run(directory: str | Path, *, steady_from_s: Optional[float] = None,
         default) is the analysis length of the run (one physical particle diameter).
         Another depth is one of the definitions recordings cannot pin down
         (benchmarks/structural_uncertainty.py).
+    keep_samples : keep the liner-layer samples and free-stream points behind the tables
+        and the envelope (``DemResult.layer_samples``, ``DemResult.free_points``), for
+        replaying a rig's way of recording on the run; they grow with the run, which the
+        tables and the envelope do not.
     """
     run = _run_frame(Path(directory))
     series = _flow_pass(run)
@@ -278,9 +412,11 @@ def reduce_run(directory: str | Path, *, steady_from_s: Optional[float] = None,
         window = _found_window(run, series, warnings)
     else:
         window = _given_window(run, series, steady_from_s, warnings)
-    layers = _layer_pass(run, window.start_s, layer_depth_m or run.lengths.layer_m)
+    x_cut = _free_stream_end(series)
+    layers = _layer_pass(run, window.start_s, layer_depth_m or run.lengths.layer_m, x_cut, keep_samples)
     tables, layer_samples = _liner_tables(run, layers, warnings)
-    envelope, free_points = _free_stream(run, layers)
+    envelope = layers.envelope.envelope(str(run.directory), edge_offset_m=run.lengths.edge_offset_m)
+    free_points = _free_points(layers) if keep_samples else None
     balance = _mass_balance(run.manifest, series.last_mass_kg, warnings)
     return DemResult(run.directory, run.manifest, series.times_s, window.flow_kgs, window.start_s, window.end_s,
                      tables, envelope, balance, layers.frames_used, warnings, launch=_launch(run.manifest, layers),
@@ -308,18 +444,32 @@ def _flow_pass(run: _RunFrame) -> _FlowSeries:
     time_list: list[float] = []
     flow_lists: dict[str, list[float]] = {name: [] for name in run.sections}
     previous: Optional[DumpFrame] = None
+    previous_zones: dict = {}
+    contacts = _Contacts(run)
     last_mass = 0.0
     for frame in read_series(run.dumps):
         _check_frame(frame)
         time_list.append(frame.timestep * run.timestep_s)
-        crossed = (_arc_flows(previous, frame, run.arcs, run.sections, run.level_z_m) if previous is not None
-                   else dict.fromkeys(run.sections, 0.0))
+        zones = _zones(frame, run.arcs, run.lengths.layer_m)
+        contacts.update(frame, zones)
+        crossed = (_arc_flows(previous, frame, previous_zones, zones, run.arcs, run.sections, run.level_z_m)
+                   if previous is not None else dict.fromkeys(run.sections, 0.0))
         for name in run.sections:
             span = time_list[-1] - time_list[-2] if len(time_list) > 1 else 1.0
             flow_lists[name].append(crossed[name] / span)
         last_mass = float(np.sum(frame["mass"])) if frame.n_atoms else 0.0
-        previous = frame  # only the previous frame is held: the series streams
-    return _FlowSeries(np.array(time_list), {name: np.array(v) for name, v in flow_lists.items()}, last_mass)
+        previous, previous_zones = frame, zones  # only the previous frame is held: the series streams
+    return _FlowSeries(np.array(time_list), {name: np.array(v) for name, v in flow_lists.items()}, last_mass,
+                       _floats(contacts.first_contact_x))
+
+
+def _free_stream_end(series: _FlowSeries) -> float:
+    """Where the free stream ends [m]: the FIRST_CONTACT_PERCENTILE of the x at which particles
+    first meet a surface (strays that fall clear of the hood, or bounce off it unseen, would
+    otherwise widen the envelope); +inf when none does."""
+    if not series.first_contact_x.size:
+        return math.inf
+    return float(np.percentile(series.first_contact_x, FIRST_CONTACT_PERCENTILE))
 
 
 def _check_frame_count(run: _RunFrame, series: _FlowSeries, steady_from_s: Optional[float]) -> None:
@@ -364,90 +514,68 @@ def _given_window(run: _RunFrame, series: _FlowSeries, steady_from_s: float, war
     return window
 
 
-def _layer_pass(run: _RunFrame, t0: float, layer_m: float) -> _LayerPass:
-    """Pass 2: the liner layers and the free stream over the steady window, one frame at a time.
+def _layer_pass(run: _RunFrame, t0: float, layer_m: float, x_cut: float, keep_samples: bool) -> _LayerPass:
+    """Pass 2: the liner layers and the free stream (upstream of ``x_cut``) over the steady window,
+    one frame at a time.
 
     Every frame is read (from the run's start) to follow who has touched a surface; only
     those at or after ``t0`` give samples."""
     arcs, lengths = run.arcs, run.lengths
-    acc = _LayerPass({k: [] for k in arcs}, {k: [] for k in arcs}, {k: [] for k in arcs}, {k: [] for k in arcs})
-    touched = np.array([], dtype=float)  # ids that have met a surface, sorted
-    receiving_z = run.manifest.receiving_surface_z_m
+    acc = _LayerPass({k: SpeedBins() for k in arcs},
+                     EnvelopeCounts(max(ENVELOPE_BIN_DIAMETERS * lengths.physical_diameter_m, ENVELOPE_MIN_BIN_M)),
+                     keep_samples, {k: [] for k in arcs})
+    contacts = _Contacts(run)
     free_from_x = run.tangent_x_m + lengths.physical_diameter_m
     for f in read_series(run.dumps):
         t = f.timestep * run.timestep_s
-        ids = f["id"]
-        near = np.zeros(ids.size, dtype=bool)
-        for kind, arc in arcs.items():
-            theta, layer, inside, r = _zone_layer(f, arc, kind, layer_m)
-            near |= inside & (arc["radius_m"] - r <= lengths.near_m)
-            if t >= t0:
-                speed = np.hypot(f["vx"], f["vz"])[layer]
-                acc.thetas[kind].append(theta[layer])
-                acc.speeds[kind].append(speed)
-                acc.ids[kind].append(ids[layer])
-                acc.times[kind].append(np.full(speed.size, t))
-        was_touched = np.isin(ids, touched, assume_unique=True)
-        if arcs and near.any():
-            fresh = near & ~was_touched
-            acc.first_contact_x.append(f["x"][fresh])
-            touched = np.union1d(touched, ids[fresh])
-            was_touched |= fresh
-        if receiving_z is not None:
-            # Landed on the receiving belt (or below it): no longer free stream, even if it
-            # bounces up again.  A thick stream's outer particles never come near the
-            # liner, so without this they would pass for free stream on the belt.
-            landed = (f["z"] <= receiving_z + lengths.near_m) & ~was_touched
-            if not arcs:
-                # a hoodless run's stream ends where it lands, as a transfer's ends at the hood
-                acc.first_contact_x.append(f["x"][landed])
-            touched = np.union1d(touched, ids[landed])
-            was_touched |= landed
-        if t >= t0:
-            acc.frames_used += 1
-            free = (f["x"] > free_from_x) & ~was_touched
-            acc.free_x.append(f["x"][free])
-            acc.free_z.append(f["z"][free])
-            acc.free_id.append(ids[free])
-            acc.free_t.append(np.full(acc.free_x[-1].size, t))
-            launching = free & (f["x"] <= free_from_x + LAUNCH_WINDOW_M) & (f["vx"] > 0)
-            vx_l = f["vx"][launching]
-            # back to the tangent point along the free flight: gravity has taken g (x - x_t) / v_x off v_z
-            vz_l = f["vz"][launching] + G * (f["x"][launching] - run.tangent_x_m) / vx_l
-            acc.launch_sum += np.array([vx_l.sum(), vz_l.sum(), launching.sum()])
+        zones = _zones(f, arcs, layer_m)
+        was_touched = contacts.update(f, zones)
+        if t < t0:
+            continue
+        acc.frames_used += 1
+        speed_all = np.hypot(f["vx"], f["vz"])
+        for kind in arcs:
+            theta, layer, _, _ = zones[kind]
+            acc.bins[kind].add(theta[layer], speed_all[layer])
+            if keep_samples:
+                acc.layer_samples[kind].append((f["id"][layer], np.full(int(layer.sum()), t), theta[layer],
+                                                speed_all[layer]))
+        x = f["x"]
+        free = (x > free_from_x) & ~was_touched
+        stream = free & (x < x_cut)
+        acc.envelope.add(x[stream], f["z"][stream])
+        if keep_samples:
+            acc.free_points.append((f["id"][stream], np.full(int(stream.sum()), t), x[stream], f["z"][stream]))
+        launching = free & (x <= free_from_x + LAUNCH_WINDOW_M) & (f["vx"] > 0)
+        vx_l = f["vx"][launching]
+        # back to the tangent point along the free flight: gravity has taken g (x - x_t) / v_x off v_z
+        vz_l = f["vz"][launching] + G * (x[launching] - run.tangent_x_m) / vx_l
+        acc.launch_sum += np.array([vx_l.sum(), vz_l.sum(), launching.sum()])
     return acc
 
 
 def _liner_tables(run: _RunFrame, layers: _LayerPass,
                   warnings: list[str]) -> tuple[dict[str, VelocityTable], dict[str, pd.DataFrame]]:
-    """Per zone, the binned velocity table and the samples behind it."""
+    """Per zone, the binned velocity table (and the samples behind it, when kept)."""
     tables, layer_samples = {}, {}
     for kind, arc in run.arcs.items():
-        th = np.concatenate(layers.thetas[kind]) if layers.thetas[kind] else np.array([])
-        sp = np.concatenate(layers.speeds[kind]) if layers.speeds[kind] else np.array([])
-        tables[kind] = bin_speeds(kind, th, sp, theta_range_deg=(arc["theta_start_deg"], arc["theta_end_deg"]),
-                                  source=str(run.directory))
-        layer_samples[kind] = pd.DataFrame({
-            "id": _ints(layers.ids[kind]), "t_s": _floats(layers.times[kind]), "theta_deg": th, "speed_mps": sp})
-        if th.size == 0:
+        tables[kind] = layers.bins[kind].table(kind, theta_range_deg=(arc["theta_start_deg"], arc["theta_end_deg"]),
+                                               source=str(run.directory))
+        if layers.keep_samples:
+            parts = layers.layer_samples[kind]
+            layer_samples[kind] = pd.DataFrame({
+                "id": _ints([p[0] for p in parts]), "t_s": _floats([p[1] for p in parts]),
+                "theta_deg": _floats([p[2] for p in parts]), "speed_mps": _floats([p[3] for p in parts])})
+        if not layers.bins[kind].n_samples:
             warnings.append(f"no particles rode the {kind} in the steady window")
     return tables, layer_samples
 
 
-def _free_stream(run: _RunFrame, layers: _LayerPass) -> tuple[Optional[Envelope], pd.DataFrame]:
-    """The envelope of the free stream upstream of its first contact, and the points it is taken from."""
-    ex = np.concatenate(layers.free_x) if layers.free_x else np.array([])
-    ez = np.concatenate(layers.free_z) if layers.free_z else np.array([])
-    eid, et = _ints(layers.free_id), _floats(layers.free_t)
-    if layers.first_contact_x:
-        # The free stream ends where it meets the first surface: strays that fall clear
-        # of the hood (or bounce off it unseen) would otherwise widen the envelope.
-        x_cut = float(np.percentile(np.concatenate(layers.first_contact_x), FIRST_CONTACT_PERCENTILE))
-        keep = ex < x_cut
-        ez, ex, eid, et = ez[keep], ex[keep], eid[keep], et[keep]
-    envelope = _envelope(ex, ez, run.lengths.physical_diameter_m, str(run.directory),
-                         edge_offset_m=run.lengths.edge_offset_m)
-    return envelope, pd.DataFrame({"id": eid, "t_s": et, "x_m": ex, "z_m": ez})
+def _free_points(layers: _LayerPass) -> pd.DataFrame:
+    """The kept free-stream points the envelope counts: id, t_s [s], x_m [m], z_m [m]."""
+    parts = layers.free_points
+    return pd.DataFrame({"id": _ints([p[0] for p in parts]), "t_s": _floats([p[1] for p in parts]),
+                         "x_m": _floats([p[2] for p in parts]), "z_m": _floats([p[3] for p in parts])})
 
 
 def _mass_balance(manifest: RunManifest, in_domain_kg: float, warnings: list[str]) -> dict:
@@ -487,29 +615,6 @@ def _ints(parts: list) -> np.ndarray:
 
 def _floats(parts: list) -> np.ndarray:
     return np.concatenate(parts).astype(float) if parts else np.array([], dtype=float)
-
-
-def _envelope(x: np.ndarray, z: np.ndarray, d: float, source: str, *, edge_offset_m: float = 0.0) -> Optional[Envelope]:
-    """Lower and upper limit of the stream per x bin of ENVELOPE_BIN_DIAMETERS d (at least ENVELOPE_MIN_BIN_M).
-
-    ``edge_offset_m`` moves each limit outwards: the outermost physical particle's
-    centre lies that much further out than the centre of the parcel standing for it."""
-    if x.size < ENVELOPE_MIN_POINTS:
-        return None
-    width = max(ENVELOPE_BIN_DIAMETERS * d, ENVELOPE_MIN_BIN_M)
-    edges = np.arange(np.floor(x.min() / width) * width, x.max() + width, width)
-    idx = np.digitize(x, edges) - 1
-    xs, lo, hi = [], [], []
-    for i in np.unique(idx):
-        zz = z[idx == i]
-        if zz.size < ENVELOPE_MIN_BIN_POINTS:  # too few samples for a percentile
-            continue
-        xs.append(0.5 * (edges[i] + edges[i + 1]))
-        lo.append(np.percentile(zz, ENVELOPE_PERCENTILES[0]) - edge_offset_m)
-        hi.append(np.percentile(zz, ENVELOPE_PERCENTILES[1]) + edge_offset_m)
-    if not xs:
-        return None
-    return Envelope(np.array(xs), np.array(lo), np.array(hi), source=source)
 
 
 def write_particles_vtk(frame: DumpFrame, path: Path) -> Path:

@@ -442,7 +442,7 @@ def reduced_run(directory: str | Path):
             _REDUCED[key] = None
         else:
             try:
-                _REDUCED[key] = reduce_run(d)
+                _REDUCED[key] = reduce_run(d, keep_samples=True)  # the observers read the samples
             except EngineError:
                 _REDUCED[key] = None
     return _REDUCED[key]

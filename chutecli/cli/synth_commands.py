@@ -214,7 +214,7 @@ def _run_dem(plan: SynthPlan, dem_dir: Path, shown: Path, seed: int, steady_from
     manifest = run_dem(plan.run_case, dem_dir, plan.profile, on_progress=progress_printer(), before_swap=finish)
     if sys.stderr.isatty():
         click.echo("", err=True)
-    result = reduce_run(dem_dir, steady_from_s=steady_from_s)
+    result = reduce_run(dem_dir, steady_from_s=steady_from_s, keep_samples=True)
     write_dem_outputs(result)
     return result, manifest.wall_time_s
 
@@ -344,7 +344,7 @@ def synth(case: Path, out: Path, effect: Optional[str], seed: int, n_procs: int,
             result, wall = _run_dem(plan, folder / "dem", dem_dir, seed, steady_from_s)
         else:
             dem_dir, wall = dem_from, None
-            result = reduce_run(dem_dir, steady_from_s=steady_from_s)
+            result = reduce_run(dem_dir, steady_from_s=steady_from_s, keep_samples=True)
         rec = _sample(result, seed, plan.settings, dem_dir)
         files, recordings = _write_recordings(plan, rec, folder)
         truth = _truth(plan, case, seed, rec, recordings, result, dem_dir, dem_from, wall, started, steady_from_s)

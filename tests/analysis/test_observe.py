@@ -44,7 +44,7 @@ K_SIGMA = 4.0
 
 @pytest.fixture(scope="module")
 def layer(tmp_path_factory):
-    return reduce_run(recorded_run_dir(tmp_path_factory.mktemp("recorded") / "run"), steady_from_s=0.5)
+    return reduce_run(recorded_run_dir(tmp_path_factory.mktemp("recorded") / "run"), steady_from_s=0.5, keep_samples=True)
 
 
 def recorded_free_points(run: str) -> tuple[pd.DataFrame, float]:

@@ -44,7 +44,7 @@ def recorded_run_dir(target):
 
 @pytest.fixture(scope="module")
 def result(tmp_path_factory):
-    return reduce_run(recorded_run_dir(tmp_path_factory.mktemp("recorded") / "run"), steady_from_s=0.5)
+    return reduce_run(recorded_run_dir(tmp_path_factory.mktemp("recorded") / "run"), steady_from_s=0.5, keep_samples=True)
 
 
 def _bins(theta):
