@@ -22,10 +22,12 @@ import os
 import shutil
 import tempfile
 from pathlib import Path
-from typing import Callable, Iterator, Optional
+from typing import TYPE_CHECKING, Callable, Iterator, Optional
 
 import numpy as np
-import pandas as pd
+
+if TYPE_CHECKING:  # pandas costs a DEM run's start 0.4 s of CPU; only CSV writers need it
+    import pandas as pd
 
 from chutecli import __version__
 from chutecli.errors import EngineError, OptionError, OutputExistsError

@@ -10,8 +10,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from typing import TYPE_CHECKING
+
 import numpy as np
-import pandas as pd
+
+if TYPE_CHECKING:  # imported where a table becomes a frame: a DEM deck needs the tables' types only
+    import pandas as pd
 
 VELOCITY_COLUMNS = ("theta_deg", "v_avg_mps", "v_min_mps", "v_max_mps", "v_std_mps", "n")
 ENVELOPE_COLUMNS = ("x_m", "z_lower_m", "z_upper_m")
@@ -47,7 +51,9 @@ class VelocityTable:
                 raise ValueError(f"column {name} has {arr.size} values, theta_deg has {size}")
             object.__setattr__(self, name, arr)
 
-    def to_frame(self) -> pd.DataFrame:
+    def to_frame(self) -> "pd.DataFrame":
+        import pandas as pd
+
         frame = pd.DataFrame({name: getattr(self, name) for name in VELOCITY_COLUMNS})
         frame.insert(0, "zone", self.zone)
         return frame
@@ -71,7 +77,9 @@ class Envelope:
         for name in ENVELOPE_COLUMNS:
             object.__setattr__(self, name, _array(getattr(self, name)))
 
-    def to_frame(self) -> pd.DataFrame:
+    def to_frame(self) -> "pd.DataFrame":
+        import pandas as pd
+
         return pd.DataFrame({name: getattr(self, name) for name in ENVELOPE_COLUMNS})
 
 

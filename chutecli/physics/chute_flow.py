@@ -46,7 +46,6 @@ from typing import Callable, Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.integrate import solve_ivp
 
 from chutecli.constants import G
 
@@ -967,6 +966,8 @@ def _integrate_arc(arc: _ArcSetting, enforce_contact: bool) -> _ArcRun:
         # the stream never presses on the surface: nothing to integrate
         return _ArcRun(lambda t: np.full(np.shape(t), u_in), arc.theta_in_deg, "left_surface", arc.theta_in_deg, None)
 
+    from scipy.integrate import solve_ivp  # here, not at import: the DEM deck needs only the arc geometry
+
     sol = solve_ivp(arc.du_dtheta, (t_in, t_out), [u_in], method=_ODE_METHOD, rtol=_RTOL, atol=_ATOL,
                     dense_output=True, events=[contact_event, stall_event])
     if sol.status < 0:
@@ -1215,6 +1216,8 @@ def _straight_ode(length: float, v_in: float, du_ds, n: int):
 
     stall_event.terminal = True
     stall_event.direction = -1.0
+    from scipy.integrate import solve_ivp
+
     sol = solve_ivp(du_ds, (0.0, length), [v_in**2], method=_ODE_METHOD, rtol=_RTOL,
                     atol=_ATOL, dense_output=True, events=[stall_event])
     if sol.status < 0:

@@ -11,10 +11,12 @@ from __future__ import annotations
 
 import functools
 from dataclasses import dataclass, field
-from typing import Optional
+from typing import TYPE_CHECKING, Optional
 
 import numpy as np
-import pandas as pd
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 from chutecli.errors import CaseError
 from chutecli.physics.burden import BurdenProfile, burden_profile
@@ -177,7 +179,9 @@ class TrajectoryStudy:
     methods: dict[str, MethodResult]
     envelopes: list[Envelope] = field(default_factory=list)
 
-    def table(self) -> pd.DataFrame:
+    def table(self) -> "pd.DataFrame":
+        import pandas as pd  # here: a DEM deck needs the burden, not pandas
+
         rows = []
         for res in self.methods.values():
             for stream, (x, z) in res.paths.items():
