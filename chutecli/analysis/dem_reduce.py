@@ -112,6 +112,8 @@ class DemResult:
     launch: Optional[dict] = None
     #: The liner maps (:class:`chutecli.analysis.liners.LinerMaps`), set when the outputs are written.
     liners: Optional[object] = None
+    #: The receiving belt's load (:class:`chutecli.analysis.belt_load.BeltLoad`), set likewise.
+    belt: Optional[object] = None
 
     def velocity_frame(self) -> pd.DataFrame:
         frames = [t.to_frame() for t in self.tables.values()]
@@ -135,6 +137,8 @@ class DemResult:
         }
         if self.liners is not None:
             out["liners"] = self.liners.summary()
+        if self.belt is not None:
+            out["belt_load"] = self.belt.summary()
         for zone, t in self.tables.items():
             ok = t.valid & (t.n > 0)
             if ok.any():

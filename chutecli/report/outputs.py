@@ -62,8 +62,25 @@ def _liner_outputs(result) -> list[Path]:
     return write_liner_outputs(maps, result.directory)
 
 
+def _belt_outputs(result, steady_files: list[Path]) -> list[Path]:
+    """belt_load.csv of a run with a receiving belt (chutecli.analysis.belt_load); none without one."""
+    from chutecli.analysis.belt_load import BeltFrame, belt_load
+    from chutecli.dem.dumps import dump_columns, iter_frames
+
+    d, m = result.directory, result.manifest
+    stl = d / "meshes" / "receiving_belt.stl"
+    if m.receiving_belt_speed_mps is None or not stl.is_file() or not steady_files:
+        return []
+    columns = dump_columns(d / "dumps") if any(p.suffix == ".bin" for p in steady_files) else None
+    frames = (f for p in steady_files for f in iter_frames(p, columns if p.suffix == ".bin" else None))
+    fed = (m.mass_flow_kgs or 0.0) * (result.steady_to_s - result.steady_from_s)
+    result.belt = belt_load(frames, BeltFrame.from_stl(stl, m.receiving_belt_speed_mps), max(m.particle_diameters_m),
+                            fed_kg=fed or None)
+    return [write_csv(d / "belt_load.csv", result.belt.profile)]
+
+
 def write_dem_outputs(result) -> list[Path]:
-    """dem_velocity.csv, dem_trajectory.csv, summary.json and particles/*.vtk of a DEM run."""
+    """dem_velocity.csv, dem_trajectory.csv, summary.json, particles/*.vtk, and the liner maps and belt load of a DEM run."""
     from chutecli.analysis.dem_reduce import write_particles_vtk
     from chutecli.dem.dumps import dump_files, dump_step, iter_frames
 
@@ -75,18 +92,18 @@ def write_dem_outputs(result) -> list[Path]:
     files = [write_csv(d / "dem_velocity.csv", result.velocity_frame())]
     env = result.envelope.to_frame() if result.envelope is not None else pd.DataFrame(columns=["x_m", "z_lower_m", "z_upper_m"])
     files.append(write_csv(d / "dem_trajectory.csv", env))
-    liner_files = _liner_outputs(result)
-    files.append(write_json(d / "summary.json", result.summary()))
     dt = result.manifest.timestep_s
     # Pick the steady frames by file name, so only the ten written are parsed again.
     steady = [p for p in dump_files(d / "dumps") if dump_step(p) * dt >= result.steady_from_s]
+    load_files = _liner_outputs(result) + _belt_outputs(result, steady)
+    files.append(write_json(d / "summary.json", result.summary()))
     # A fresh particles/ swapped in whole: no VTK of an earlier analysis (another steady
     # window, another run) stays beside these, and a failure leaves the old folder as it was.
     with output_folder(d / "particles", overwrite=True, keep_on_engine_failure=False) as particles:
         written = [write_particles_vtk(frame, particles / f"particles_{frame.timestep}.vtk")
                    for path in steady[:: max(1, len(steady) // 10)] for frame in iter_frames(path)]
     files += [d / "particles" / p.name for p in written]
-    files += liner_files
+    files += load_files
     # Last: the manifest names these tables and particle files as this run's (readers
     # check it), and a legacy manifest gets its run id now.
     result.manifest = record_tables(d, result.manifest, files)

@@ -216,3 +216,56 @@ run {steps} upto
     expected = float(arc_normal_pressure_pa(mdot, speed, radius, width)) * width  # = ṁ v / R
     se = line_load.std(ddof=1) / math.sqrt(len(line_load))
     assert abs(line_load.mean() - expected) <= 3 * se + 0.05 * expected, (line_load.mean(), expected, se)
+
+
+def test_belt_centring_offset_zero_for_a_centred_feed_and_signed_for_an_offset_one(tmp_path):
+    """Two 1 m belts side by side at 2 m/s (gravity on, friction 0.5), each fed 0.05 kg/s of
+    8 mm spheres dropped 40 mm onto it from a 40 mm square: one centred on its belt, one 50 mm
+    to the left of travel (+y).  :func:`chutecli.analysis.belt_load.belt_load` over the last
+    0.4 s gives the centred belt's offset within 3 standard errors (spread / √particles) of 0,
+    and the other's positive by more than 3 standard errors and no more than 50 mm + 3 standard
+    errors: the spheres bounce and roll sideways (spread ~40 mm) and those past the nearer
+    edge fall off, which pulls the centroid in towards the centre line."""
+    from chutecli.analysis.belt_load import BeltFrame, belt_load
+    from chutecli.dem.dumps import read_series
+
+    d, speed = 0.008, 2.0
+    belts = {"centred": (0.0, 0.0), "offset": (0.4, 0.05)}  # belt centre y, feed offset from it
+    deck_meshes, inserts = [], []
+    for j, (name, (yc, dy)) in enumerate(belts.items()):
+        strip = orient_facets(extrude_xz(f"belt_{name}", np.array([[-0.1, 0.0], [0.9, 0.0]]), 0.1), (0, 0, 1))
+        strip = TriMesh(strip.name, strip.triangles + [0.0, yc, 0.0])
+        write_stl_ascii(strip, tmp_path / f"belt_{name}.stl")
+        y0 = yc + dy
+        face = TriMesh("face", np.array([[[0.0, y0 - 0.02, 0.04], [0.04, y0 - 0.02, 0.04], [0.04, y0 + 0.02, 0.04]],
+                                         [[0.0, y0 - 0.02, 0.04], [0.04, y0 + 0.02, 0.04], [0.0, y0 + 0.02, 0.04]]]))
+        face = orient_facets(face, (0, 0, -1))
+        write_stl_ascii(face, tmp_path / f"face_{name}.stl")
+        deck_meshes.append(f"fix belt_{name} all mesh/surface file belt_{name}.stl type 2 surface_vel {speed:g} 0 0")
+        inserts.append(f"fix face_{name} all mesh/surface/planar file face_{name}.stl type 2\n"
+                       f"fix ins_{name} all insert/stream seed {[86028121, 86028157][j]} distributiontemplate pdd nparticles INF "
+                       f"massrate 0.05 overlapcheck yes all_in yes vel constant 0 0 -0.5 insertion_face face_{name} extrude_length 0.024")
+    deck = _header(((-0.15, -0.15, -0.05), (0.95, 0.55, 0.1)), 2, 0.5, 0.5, 2e-5).replace(
+        "coefficientFriction peratomtypepair 2 0.3 0.5 0.5 0.3", "coefficientFriction peratomtypepair 2 0.5 0.5 0.5 0.5")
+    deck += "fix gravity all gravity 9.81 vector 0 0 -1\n" + "\n".join(deck_meshes) + f"""
+fix walls all wall/gran model hertz tangential history mesh n_meshes 2 meshes belt_centred belt_offset
+fix pt all particletemplate/sphere 15485863 atom_type 1 density constant {DENSITY:g} radius constant {d / 2:g}
+fix pdd all particledistribution/discrete 32452843 1 pt 1.0
+""" + "\n".join(inserts) + """
+fix integrate all nve/sphere
+thermo_modify lost ignore
+run 1
+dump dmp all custom 1250 dumps/particles_*.dump id x y z vx vy vz radius mass
+run 50000 upto
+"""
+    _run(tmp_path, deck)
+    frames = [f for f in read_series(tmp_path / "dumps") if f.timestep * 2e-5 >= 0.6]
+    assert len(frames) >= 15
+    results = {}
+    for name, (yc, dy) in belts.items():
+        belt = BeltFrame(np.array([-0.1, yc, 0.0]), np.array([1.0, 0.0, 0.0]), np.array([0.0, 0.0, 1.0]), 1.0, 0.2,
+                         speed, yc)
+        results[name] = belt_load(frames, belt, d)
+    centred, offset = results["centred"], results["offset"]
+    assert abs(centred.centroid_offset_m) <= 3 * centred.centroid_offset_se_m + 1e-4
+    assert 3 * offset.centroid_offset_se_m < offset.centroid_offset_m <= 0.05 + 3 * offset.centroid_offset_se_m
