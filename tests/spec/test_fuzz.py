@@ -23,25 +23,13 @@ from chutecli.predict.transfer import check_reachable, predict_flow
 from chutecli.spec.loader import case_from_mapping, load_case
 from chutecli.spec.recordings import read_recording
 from tests.conftest import CASES
+from tests.fuzz_trees import parent, walk
 
 SEEDS = [yaml.safe_load((CASES / name).read_text()) for name in
          ("uow_hood_2mps_5tph.yaml", "uow_spoon_2mps.yaml", "uow_trajectory_5mps.yaml", "smoke_hood.yaml")]
 for seed in SEEDS:
     seed.pop("recordings", None)  # the reader has its own tests below; paths would be relative here
 
-
-def _paths(tree, path=()):
-    if path:
-        yield path
-    if isinstance(tree, dict):
-        for k, v in tree.items():
-            yield from _paths(v, path + (k,))
-    elif isinstance(tree, list):
-        for i, v in enumerate(tree):
-            yield from _paths(v, path + (i,))
-
-
-PATHS = [(i, p) for i, seed in enumerate(SEEDS) for p in _paths(seed)]
 
 numbers = st.one_of(
     st.floats(allow_nan=True, allow_infinity=True),
@@ -60,13 +48,11 @@ def mutants(draw):
     """A shipped case with one to three keys changed, deleted or added."""
     data = copy.deepcopy(SEEDS[draw(st.integers(0, len(SEEDS) - 1))])
     for _ in range(draw(st.integers(1, 3))):
-        paths = list(_paths(data))
+        paths = [p for p, _ in walk(data) if p]
         if not paths:
             break
         path = draw(st.sampled_from(paths))
-        node = data
-        for p in path[:-1]:
-            node = node[p]
+        node = parent(data, path)
         action = draw(st.sampled_from(["number", "number", "number", "anything", "delete", "add"]))
         if action == "delete":
             del node[path[-1]]
