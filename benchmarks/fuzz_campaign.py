@@ -26,6 +26,7 @@ from __future__ import annotations
 import argparse
 import copy
 import random
+import signal
 import sys
 import tempfile
 import time
@@ -41,6 +42,7 @@ sys.path.insert(0, str(ROOT))
 from click.testing import CliRunner  # noqa: E402
 
 from chutecli.cli.main import cli  # noqa: E402
+from tests.fuzz_trees import parent, walk  # noqa: E402
 
 #: The cases mutated: the hood case of the paper's Table 2, a spoon, trajectories and the DEM smoke case.
 SEED_CASES = (
@@ -63,37 +65,12 @@ HOSTILE_STRINGS = (
 OTHER_TYPES = (None, True, False, "text", [], [1, 2], {}, {"a": 1}, [[[]]])
 
 
-def _leaves(tree, path=()):
-    """Every (path, value) of a nested mapping/list, leaves and branches alike."""
-    yield path, tree
-    if isinstance(tree, dict):
-        for k, v in tree.items():
-            yield from _leaves(v, path + (k,))
-    elif isinstance(tree, list):
-        for i, v in enumerate(tree):
-            yield from _leaves(v, path + (i,))
-
-
-def _set(tree, path, value):
-    node = tree
-    for p in path[:-1]:
-        node = node[p]
-    node[path[-1]] = value
-
-
-def _delete(tree, path):
-    node = tree
-    for p in path[:-1]:
-        node = node[p]
-    del node[path[-1]]
-
-
 def mutate(data: dict, rng: random.Random) -> tuple[dict, list[str]]:
     """One to three random changes to a parsed case; returns the mutant and what was done."""
     out = copy.deepcopy(data)
     notes = []
     for _ in range(rng.choice((1, 1, 1, 2, 3))):
-        nodes = [(p, v) for p, v in _leaves(out) if p]
+        nodes = [(p, v) for p, v in walk(out) if p]
         numbers = [(p, v) for p, v in nodes if isinstance(v, (int, float)) and not isinstance(v, bool)]
         path, value = rng.choice(numbers if numbers and rng.random() < 0.7 else nodes)
         kind = rng.random()
@@ -102,25 +79,22 @@ def mutate(data: dict, rng: random.Random) -> tuple[dict, list[str]]:
                 new = rng.choice(SPECIAL_NUMBERS)
             else:
                 new = value * rng.choice((-1, 0.5, 2, 10, 100, 1e-3, 1e3, 1.0001, 0.9999)) + rng.choice((0, 0, 1, -1))
-            _set(out, path, new)
+            parent(out, path)[path[-1]] = new
             notes.append(f"{_show(path)}={new!r}")
         elif kind < 0.85:
             new = rng.choice(OTHER_TYPES + HOSTILE_STRINGS)
-            _set(out, path, copy.deepcopy(new))
+            parent(out, path)[path[-1]] = copy.deepcopy(new)
             notes.append(f"{_show(path)}={new!r:.40}")
         elif kind < 0.95:
-            _delete(out, path)
+            del parent(out, path)[path[-1]]
             notes.append(f"del {_show(path)}")
         else:
             # A hostile key beside the chosen one (liner names and section keys reach decks and paths).
-            parent = path[:-1]
-            node = out
-            for p in parent:
-                node = node[p]
+            node = parent(out, path)
             if isinstance(node, dict):
                 key = rng.choice(HOSTILE_STRINGS)
                 node[key] = copy.deepcopy(value)
-                notes.append(f"add key {key!r:.40} under {_show(parent)}")
+                notes.append(f"add key {key!r:.40} under {_show(path[:-1])}")
     return out, notes
 
 
@@ -217,6 +191,9 @@ def main(argv=None) -> int:
     parser.add_argument("--slow-every", type=int, default=0,
                         help="also run compare and diagnose on every N-th mutant that check accepts (0: never)")
     parser.add_argument("--time-limit", type=float, default=0, help="stop after this many seconds (0: no limit)")
+    parser.add_argument("--start", type=int, default=0, metavar="I",
+                        help="begin at mutant number I (the mutants before it are made and skipped, so a campaign "
+                             "stopped by --time-limit or a signal is continued with the --start it printed)")
     parser.add_argument("--shard", default="0/1", metavar="K/N",
                         help="take only the mutants whose number is K modulo N (every shard makes the same "
                              "mutants from --seed, so N processes with K = 0..N-1 share one campaign)")
@@ -228,25 +205,30 @@ def main(argv=None) -> int:
     seeds = {name: yaml.safe_load((ROOT / name).read_text()) for name in SEED_CASES}
     t0 = time.perf_counter()
     accepted = 0
+    stopped = None  # the first mutant not run, when the campaign stopped early
+    stop_asked = []
+    for sig in (signal.SIGTERM, signal.SIGINT):  # finish the mutant under way, then report (chute's commands
+        signal.signal(sig, lambda *_: stop_asked.append(True))  # would take a KeyboardInterrupt as their own)
     with tempfile.TemporaryDirectory(prefix="chute_fuzz_") as tmp:
         campaign = Campaign(Path(tmp))
         done = 0
         for i in range(args.mutants):
-            if args.time_limit and time.perf_counter() - t0 > args.time_limit:
-                break
             name = rng.choice(SEED_CASES)
             mutant, notes = mutate(_absolute_recordings(copy.deepcopy(seeds[name]), ROOT / name), rng)
-            if i % n_shards != shard:
+            if i < args.start or i % n_shards != shard:
                 continue
+            if stop_asked or (args.time_limit and time.perf_counter() - t0 > args.time_limit):
+                stopped = i
+                break
             path = Path(tmp) / f"m{i}.yaml"
             try:
                 path.write_text(yaml.safe_dump(mutant, allow_unicode=True))
             except (yaml.YAMLError, ValueError):
                 continue
-            done += 1
-            if done % 500 == 0:
-                print(f"{done} mutants, {time.perf_counter() - t0:.0f} s", file=sys.stderr, flush=True)
+            if done % 500 == 0 and done:  # before the mutant: "next" is where a stopped campaign would resume
+                print(f"{done} mutants, {time.perf_counter() - t0:.0f} s (next: mutant {i})", file=sys.stderr, flush=True)
             notes = [name] + notes
+            done += 1
             if campaign.run("check", [str(path)], notes) != 0:
                 continue
             accepted += 1
@@ -258,8 +240,11 @@ def main(argv=None) -> int:
                 campaign.run("compare", [str(path), "--out", f"{tmp}/out_cmp_{i}"], notes)
                 campaign.run("diagnose", [str(path), "--out", f"{tmp}/out_diag_{i}"], notes)
     elapsed = time.perf_counter() - t0
-    print(f"mutants: {done} (seed {args.seed}, shard {args.shard}), accepted by check: {accepted}, {elapsed:.0f} s wall; "
-          f"commands on every {args.cli_every}-th accepted, compare/diagnose on every {args.slow_every or 'no'}-th")
+    print(f"mutants: {done} (seed {args.seed}, shard {args.shard}, from mutant {args.start}), accepted by check: "
+          f"{accepted}, {elapsed:.0f} s wall; commands on every {args.cli_every}-th accepted, compare/diagnose on "
+          f"every {args.slow_every or 'no'}-th")
+    if stopped is not None:
+        print(f"STOPPED EARLY before mutant {stopped}: continue with --start {stopped}")
     for (command, outcome), n in sorted(campaign.counts.items()):
         print(f"  {command:10s} {outcome:8s} {n}")
     bugs = sum(n for (c, o), n in campaign.counts.items() if o not in ("ok", "refused"))
