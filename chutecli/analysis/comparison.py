@@ -420,7 +420,7 @@ def compare_operating_point(index: int, case, recordings, mu_e_values=(), dem=No
     particles = None
     if dem is not None:
         profiles.append(dem_profile(dem.label, dem.tables, dem.envelope, dem, methods, notes))
-        particles = last_particles(dem.directory)
+        particles = last_particles(dem.directory, dem.manifest)
     profiles += trajectory_profiles(study, methods)
     comparison = compare_case(case.name, recorded, profiles, notes)
     return OperatingPointComparison(index, case, recordings, recorded, flows, study, dem, particles, comparison)

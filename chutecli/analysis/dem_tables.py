@@ -103,22 +103,42 @@ def read_dem_results(directory: str | Path) -> DemTables:
 
 
 def _read_vtk_points(path: Path) -> np.ndarray:
-    lines = path.read_text().splitlines()
+    """The POINTS of a particle VTK file (as :func:`chutecli.analysis.dem_reduce.write_particles_vtk` writes it)."""
+    try:
+        lines = path.read_text(encoding="utf-8").splitlines()
+    except UnicodeDecodeError:
+        raise RunError(path, "not a particle VTK file: not UTF-8 text") from None
     for i, line in enumerate(lines):
         m = re.match(r"POINTS\s+(\d+)", line)
         if m:
             n = int(m.group(1))
-            values = np.array(" ".join(lines[i + 1:i + 1 + n]).split(), dtype=float)
-            return values.reshape(-1, 3)[:n]
-    return np.empty((0, 3))
+            try:
+                values = np.array(" ".join(lines[i + 1:i + 1 + n]).split(), dtype=float)
+            except ValueError:
+                raise RunError(path, "a point is not three numbers", line=i + 2) from None
+            if values.size != 3 * n or not np.isfinite(values).all():
+                raise RunError(path, f"POINTS {n}: expected {n} rows of three finite numbers", line=i + 1)
+            return values.reshape(-1, 3)
+    raise RunError(path, "not a particle VTK file: no POINTS")
 
 
-def last_particles(directory: str | Path) -> Optional[tuple[np.ndarray, np.ndarray, str]]:
+def last_particles(directory: str | Path, manifest: Optional["RunManifest"] = None
+                   ) -> Optional[tuple[np.ndarray, np.ndarray, str]]:
     """x, z of the particles in the run's last dump (else its last particles/*.vtk), and the source.
 
-    ``None`` when the directory holds neither.
+    ``None`` when the directory holds neither.  A VTK file is read only when the run's
+    manifest (``manifest``, else the folder's ``run.json``) records it with its SHA-256,
+    like every table (:func:`chutecli.dem.manifest.check_tables`); the dumps are the
+    engine's own output, written in the run folder that is swapped in whole.
+
+    Raises
+    ------
+    RunError
+        The last VTK file is not this run's (another run's, changed since, not recorded)
+        or not a particle VTK file.
     """
     from chutecli.dem.dumps import dump_files, read_dump
+    from chutecli.dem.manifest import check_tables, read_manifest
 
     d = Path(directory)
     files = dump_files(d / "dumps") if (d / "dumps").is_dir() else []
@@ -129,6 +149,9 @@ def last_particles(directory: str | Path) -> Optional[tuple[np.ndarray, np.ndarr
             return f["x"], f["z"], f"{files[-1].name}, step {f.timestep}"
     vtks = sorted((d / "particles").glob("*.vtk"), key=lambda p: int((re.findall(r"\d+", p.stem) or ["-1"])[-1]))
     if vtks:
+        note = check_tables(d, manifest if manifest is not None else read_manifest(d), (f"particles/{vtks[-1].name}",))
+        if note:
+            log.info(note)
         pts = _read_vtk_points(vtks[-1])
         return pts[:, 0], pts[:, 2], vtks[-1].name
     return None

@@ -14,6 +14,7 @@ import shutil
 from pathlib import Path
 from typing import Callable
 
+import numpy as np
 import pytest
 from click.testing import CliRunner
 
@@ -340,3 +341,63 @@ def test_a_new_analysis_replaces_the_particle_files_and_records_them(tmp_path):
     with pytest.raises(RunError, match="changed since run"):
         check_tables(d, manifest, tuple(recorded))
     assert not [p for p in d.iterdir() if p.name.startswith(".")]  # no temporary folder left
+
+
+def _analysed_without_dumps(d: Path) -> Path:
+    """The recorded run analysed (both frames to particles/*.vtk), then its dumps deleted, as
+    a user keeping the tables and particle files of a run does: the report's sketch then
+    comes from the last VTK file."""
+    assert _analyse(_recorded(d)).exit_code == 0
+    shutil.rmtree(d / "dumps")
+    return d
+
+
+def test_the_particle_sketch_reads_only_this_runs_vtk(tmp_path):
+    """last_particles reads a VTK file only when run.json records it with its SHA-256: the
+    recorded last frame reads back (the VTK holds 7 significant digits), the mid-run frame's
+    file swapped in under the last frame's name, or a later file left by hand, is refused."""
+    from chutecli.analysis.dem_tables import last_particles
+    from chutecli.dem.dumps import read_dump
+    from chutecli.errors import RunError
+
+    d = _analysed_without_dumps(tmp_path / "run")
+    x, z, source = last_particles(d)
+    frame = read_dump(RUN / LAST)[-1]
+    assert source == "particles_21540.vtk"
+    np.testing.assert_allclose(x, frame["x"], rtol=1e-6)
+    np.testing.assert_allclose(z, frame["z"], rtol=1e-6)
+    stray = d / "particles" / "particles_99999.vtk"
+    shutil.copyfile(d / "particles" / "particles_21540.vtk", stray)
+    with pytest.raises(RunError, match=r"particles_99999\.vtk: not a table of run"):
+        last_particles(d)
+    stray.unlink()
+    shutil.copyfile(d / "particles" / "particles_10770.vtk", d / "particles" / "particles_21540.vtk")
+    with pytest.raises(RunError, match=r"particles_21540\.vtk: changed since run"):
+        last_particles(d)
+
+
+def test_compare_refuses_a_swapped_particle_file_in_one_line(tmp_path):
+    """Through `chute compare --dem`: exit 3, one line naming the file, nothing written."""
+    d = _analysed_without_dumps(tmp_path / "run")
+    shutil.copyfile(d / "particles" / "particles_10770.vtk", d / "particles" / "particles_21540.vtk")
+    out = tmp_path / "cmp"
+    res = CliRunner().invoke(cli, ["compare", str(ROOT / "cases" / "smoke_hood.yaml"), "--dem", str(d), "--out", str(out)])
+    assert res.exit_code == 3, res.output
+    lines = res.output.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f"Error: {d / 'particles' / 'particles_21540.vtk'}: changed since run")
+    assert not out.exists()
+
+
+def test_a_damaged_particle_file_is_a_run_error_with_its_line(tmp_path):
+    from chutecli.analysis.dem_tables import _read_vtk_points
+    from chutecli.errors import RunError
+
+    d = _analysed_without_dumps(tmp_path / "run")
+    path = d / "particles" / "particles_21540.vtk"
+    lines = path.read_text().splitlines(keepends=True)
+    path.write_text("".join(lines[:5] + ["0.1 0.2\n"] + lines[6:]))  # the first point loses a coordinate
+    with pytest.raises(RunError, match=r"particles_21540\.vtk:5: POINTS \d+: expected"):
+        _read_vtk_points(path)
+    path.write_text("".join(lines[:5]))  # cut after its POINTS line
+    with pytest.raises(RunError, match=r"particles_21540\.vtk:5: POINTS"):
+        _read_vtk_points(path)
