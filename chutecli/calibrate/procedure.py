@@ -55,9 +55,24 @@ DECIMALS = 3
 
 
 class CalibrationError(ChuteError):
-    """The calibration ran but could not determine the parameter."""
+    """The calibration ran, but its measurements cannot determine the parameter over the
+    bracket: each measured quantity changes by less than its uncertainty, or the fit never
+    reaches the measured value.
 
-    exit_code = 1
+    Exit status 2, bad input: the runs are sound; the remedy is in what the user gave
+    (a wider bracket, another test or parameter, a more precise measurement).  The results
+    are kept all the same (they show why).
+    """
+
+    exit_code = 2
+
+
+class CalibrationRunError(CalibrationError):
+    """The calibration ran, but a run did not measure a quantity it needed (the hopper did
+    not discharge within the run, no heap formed): exit status 3, a run failure, as the
+    remedy is in the runs (longer, or another bracket)."""
+
+    exit_code = 3
 
 
 # --------------------------------------------------------------------------- maths
@@ -476,9 +491,18 @@ def calibrate(case: Case, test: str, measured: MeasuredSet, out: Path, profile: 
     if result.calibrated_case is not None:
         result.calibrated_case = out / result.calibrated_case.name
     if result.overall is None:
-        raise CalibrationError(f"no measured quantity determines {parameter} with the {test} test; "
-                               f"results in {out / 'calibration.json'}, no calibrated case written")
+        raise undetermined(result, out)
     return result
+
+
+def undetermined(result: CalibrationResult, out: Path) -> CalibrationError:
+    """The error of a calibration that determined nothing: a run failure when a run left a
+    quantity unmeasured (:class:`CalibrationRunError`), else the measurements' (:class:`CalibrationError`)."""
+    unmeasured = [q for q in result.quantities if q.fit is None]
+    error = CalibrationRunError if unmeasured else CalibrationError
+    why = "; ".join(f"{q.quantity}: {q.note}" for q in result.quantities if q.note) or "no measured quantity"
+    return error(f"no measured quantity determines {result.parameter} with the {result.test} test ({why}); "
+                 f"results in {out / 'calibration.json'}, no calibrated case written")
 
 
 def _calibrate_into(folder: Path, out: Path, case: Case, cases: dict[float, Case], test: str, measured: MeasuredSet,

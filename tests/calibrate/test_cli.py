@@ -230,7 +230,8 @@ def test_failed_calibration_leaves_the_earlier_folder_whole(tmp_path):
 
 def test_reanalyse_reads_the_runs_in_out_and_stores_them_relative(tmp_path):
     """--reanalyse over the recorded real slump run (the same run at both bracket values,
-    so no quantity can determine the parameter: a result, exit 1 as before): the new
+    so no quantity can determine the parameter: a result, exit 2 as the measurements cannot
+    determine it, see test_undetermined_by_the_runs_is_a_run_failure for exit 3): the new
     calibration.json names its runs relative to OUT, the runs stay in OUT, the earlier
     outputs are replaced, nothing is left beside OUT."""
     from chutecli.calibrate.procedure import run_folders
@@ -240,8 +241,9 @@ def test_reanalyse_reads_the_runs_in_out_and_stores_them_relative(tmp_path):
         shutil.copytree(BENCH_RUNS / "slump", out / "runs" / name)
     (out / "calibration.json").write_text('{"earlier": true}\n')
     res = run("calibrate", "slump", SLUMP, "--measured", MEASURED, "--out", out, "--reanalyse", "--no-confirm")
-    line = one_line_error(res, 1)
+    line = one_line_error(res, 2)
     assert "no measured quantity determines material.restraint" in line
+    assert "heap_diameter_m: this test cannot determine it" in line
     import json
 
     s = json.loads((out / "calibration.json").read_text())
@@ -256,6 +258,24 @@ def test_reanalyse_reads_the_runs_in_out_and_stores_them_relative(tmp_path):
     moved = tmp_path / "moved"
     out.rename(moved)
     assert all(p.is_dir() for p in run_folders(moved).values())
+
+
+def test_undetermined_by_the_runs_is_a_run_failure(tmp_path):
+    """A run that left a quantity unmeasured is a run failure (exit 3), not bad input: the
+    recorded real hopper run cut after its 5th kept frame (0.42 s after the gate opened,
+    the hopper not yet discharged), at both bracket values, measures no discharge time."""
+    out = tmp_path / "out"
+    for name in ("restraint_0", "restraint_1"):
+        shutil.copytree(BENCH_RUNS / "hopper", out / "runs" / name)
+        dumps = sorted((out / "runs" / name / "dumps").iterdir(), key=lambda p: int(p.stem.split("_")[1]))
+        for late in dumps[5:]:
+            late.unlink()
+    res = run("calibrate", "hopper", CASES / "calibration" / "uow_pellets_hopper.yaml",
+              "--measured", CASES / "calibration" / "uow_pellets_hopper_measured.csv",
+              "--out", out, "--reanalyse", "--no-confirm")
+    line = one_line_error(res, 3)
+    assert "discharge_time_s: fewer than two runs measured this quantity" in line
+    assert "results in" in line and (out / "calibration.json").is_file()  # a result all the same
 
 
 def test_run_folders_reads_the_absolute_paths_of_older_calibrations(tmp_path):
