@@ -262,6 +262,9 @@ def iter_binary_frames(path: str | Path, columns: list[str] | None = None) -> It
         if values.size != n * size_one:
             raise DumpError(path, f"frame at step {timestep} holds {values.size} values, "
                                   f"expected {n} atoms x {size_one} columns")
+        # as the text reader: a nan or inf (a damaged file, a diverged run) refused, not reduced
+        if not (np.isfinite(values).all() and np.isfinite(box).all()):
+            raise DumpError(path, f"frame at step {timestep}: a value or box bound is not finite (nan or inf)")
         table = values.reshape(n, size_one)
         xlo, xhi, ylo, yhi, zlo, zhi = box.tolist()[:6]
         # columns are strided views of the frame (no copy): the reduction only indexes them
