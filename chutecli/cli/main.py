@@ -175,3 +175,4 @@ def cli(verbose: int, quiet: int) -> None:
 from chutecli.cli import commands  # noqa: E402,F401  (registers the subcommands)
 from chutecli.cli import synth_commands  # noqa: E402,F401  (chute synth)
 from chutecli.cli import calibrate_commands  # noqa: E402,F401  (registers calibrate, bench, sweep)
+from chutecli.cli import design_commands  # noqa: E402,F401  (chute design)

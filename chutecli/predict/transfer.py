@@ -255,7 +255,7 @@ def _impact_on(case: Case, kind: str, path: Path2D) -> tuple[float, float, float
         raise CaseError(
             case.source or "<case>",
             kind,
-            f"{hit.reason}: the stream cannot reach the {kind}; move it or give chute_flow.{kind}_entry",
+            f"{hit.reason}: the stream cannot reach the {kind}; {arc_suggestion(kind, arc, path)}",
         )
     _, _, vx, vz = path.state(hit.index, hit.fraction)
     tx, tz = flow_direction(hit.theta_deg)
@@ -270,6 +270,49 @@ def _impact_on(case: Case, kind: str, path: Path2D) -> tuple[float, float, float
             f"({after:.2g} m/s): it stalls at the impact",
         )
     return hit.theta_deg, float(after), math.hypot(vx, vz), float(incidence), path.upto(hit.index, hit.fraction)
+
+
+#: Where a suggested arc puts the stream's impact: this far past its start [deg] (the rig's
+#: spoons were placed 8 deg past Table 4's start angle, so the whole stream lands on them).
+SUGGESTED_IMPACT_PAST_START_DEG = 8.0
+
+
+def _incidence_deg(kind: str, theta_deg: float, vx: float, vz: float) -> float:
+    tx, tz = flow_direction(theta_deg)
+    speed = math.hypot(vx, vz) or 1.0
+    return math.degrees(math.acos(max(-1.0, min(1.0, (vx * float(tx) + vz * float(tz)) / speed))))
+
+
+def arc_suggestion(kind: str, arc, path: Path2D) -> str:
+    """Where the arc would have to be for ``path`` to meet it: the span that catches the stream where it
+    crosses the arc's circle, and a centre that puts the impact just past the arc's start.
+
+    Each suggestion is checked (the stream meets the suggested arc first, from inside).
+    """
+    lo, hi = sorted((arc.theta_start_deg, arc.theta_end_deg))
+    parts = []
+    circle = first_impact(kind, arc.centre_m, arc.radius_m, (-10.0, 180.0), path.x_m, path.z_m)
+    if circle.found:
+        theta = circle.theta_deg
+        _, _, vx, vz = path.state(circle.index, circle.fraction)
+        # the stream must have arc ahead of it: a hood runs to lower θ, a spoon to higher
+        span = (min(theta + 5.0, 180.0), min(arc.theta_end_deg, theta - 5.0)) if kind == "hood" else \
+            (max(theta - 5.0, -10.0), max(arc.theta_end_deg, theta + 5.0))
+        parts.append(f"an arc from {span[0]:.1f} to {span[1]:.1f} deg would catch it at θ = {theta:.1f} deg, "
+                     f"{_incidence_deg(kind, theta, vx, vz):.1f} deg to its surface ({kind}.theta_start_deg, "
+                     f"{kind}.theta_end_deg)")
+    target = arc.theta_start_deg + (-1 if kind == "hood" else 1) * SUGGESTED_IMPACT_PAST_START_DEG
+    tx, tz = arc_point(kind, arc.centre_m, arc.radius_m, target)
+    nearest = int(np.argmin(np.hypot(path.x_m - tx, path.z_m - tz)))
+    centre = (round(arc.centre_m[0] + float(path.x_m[nearest] - tx), 3),
+              round(arc.centre_m[1] + float(path.z_m[nearest] - tz), 3))
+    moved = first_impact(kind, centre, arc.radius_m, (lo, hi), path.x_m, path.z_m)
+    if moved.found:
+        _, _, vx, vz = path.state(moved.index, moved.fraction)
+        parts.append(f"{kind}.centre_m: [{centre[0]:g}, {centre[1]:g}] would meet it at θ = {moved.theta_deg:.1f} deg, "
+                     f"{_incidence_deg(kind, moved.theta_deg, vx, vz):.1f} deg to its surface")
+    parts.append(f"give chute_flow.{kind}_entry, or let chute design place it")
+    return "move it: " + "; or ".join(parts)
 
 
 def _width_function(case: Case, kind: str):
@@ -368,7 +411,7 @@ def _flow_on(case: Case, kind: str, theta0: float, v0: float, source: str, v_bef
     )
 
 
-def _exit_state(case: Case, zone: ZoneFlow) -> tuple[float, float, float, float]:
+def exit_state(case: Case, zone: ZoneFlow) -> tuple[float, float, float, float]:
     """Position and velocity where the stream leaves a surface (its exit or earlier)."""
     arc = getattr(case, zone.zone)
     x, z = arc_point(zone.zone, arc.centre_m, arc.radius_m, zone.exit_theta_deg)
@@ -413,12 +456,20 @@ def check_runnable(case: Case) -> None:
         predict_flow(case)
 
 
-def predict_flow(case: Case, recordings=None) -> TransferFlow:
-    """Follow the stream through the whole transfer with Roberts' model."""
+def predict_flow(case: Case, recordings=None, upstream: Optional[TransferFlow] = None) -> TransferFlow:
+    """Follow the stream through the whole transfer with Roberts' model.
+
+    ``upstream``: an earlier prediction of a case with the same material, feed and hood;
+    its discharge and hood flow are taken as they are and only spoon and landing are
+    computed (the spoon search of ``chute design`` varies the spoon alone).
+    """
     if case.hood is None and case.spoon is None:
         raise CaseError(case.source or "<case>", "hood", "the case has neither hood nor spoon: nothing to flow through")
     drag = _drag(case)
     x0, z0, vx0, vz0 = stream_launch(case)
+    if upstream is not None and upstream.hood is not None and case.hood is not None:
+        result = TransferFlow(case=case, discharge=upstream.discharge, hood=upstream.hood)
+        return _from_hood(case, result, exit_state(case, result.hood), (x0, z0, vx0, vz0), drag, recordings)
     discharge = free_flight(x0, z0, vx0, vz0, drag)
     result = TransferFlow(case=case, discharge=discharge)
     previous: Optional[tuple[float, float, float, float]] = None
@@ -435,11 +486,15 @@ def predict_flow(case: Case, recordings=None) -> TransferFlow:
             theta0, v0, before, incidence, result.discharge = _impact_on(case, "hood", discharge)
             source = "computed"
         result.hood = _flow_on(case, "hood", theta0, v0, source, before, incidence, _recorded_angles(recordings, "hood"))
-        previous = _exit_state(case, result.hood)
+        previous = exit_state(case, result.hood)
+    return _from_hood(case, result, previous, (x0, z0, vx0, vz0), drag, recordings)
 
+
+def _from_hood(case: Case, result: TransferFlow, previous, launch, drag, recordings) -> TransferFlow:
+    """The rest of :func:`predict_flow` after the hood: spoon, landing, checks."""
     if case.spoon is not None:
         entry = case.chute_flow.spoon_entry
-        start = previous if previous is not None else (x0, z0, vx0, vz0)
+        start = previous if previous is not None else launch
         fall = free_flight(*start, drag)
         if entry is not None:
             theta0, v0, source, before, incidence = entry.theta_deg, entry.speed_mps, "measured", math.nan, math.nan
@@ -455,7 +510,7 @@ def predict_flow(case: Case, recordings=None) -> TransferFlow:
         else:
             result.discharge = fall
         result.spoon = _flow_on(case, "spoon", theta0, v0, source, before, incidence, _recorded_angles(recordings, "spoon"))
-        previous = _exit_state(case, result.spoon)
+        previous = exit_state(case, result.spoon)
 
     if case.receiving_conveyor is not None and previous is not None:
         fall = free_flight(*previous, drag)
@@ -477,15 +532,47 @@ def predict_flow(case: Case, recordings=None) -> TransferFlow:
     return result
 
 
+@dataclass(frozen=True)
+class Guidelines:
+    """The limits of :func:`design_checks`: this tool's defaults, or a case's ``design.rules``."""
+
+    impact_angle_deg: float = IMPACT_ANGLE_GUIDELINE_DEG
+    depth_over_width: float = THIN_STREAM_GUIDELINE
+    belt_speed_band: float = BELT_SPEED_TOLERANCE
+    bounce_diameters: float = BOUNCE_GUIDELINE_DIAMETERS
+    #: Largest landing angle to the receiving belt [deg]; checked only when a case states it (design.rules).
+    landing_angle_deg: Optional[float] = None
+
+    @classmethod
+    def of(cls, case: Case) -> "Guidelines":
+        if case.design is None:
+            return cls()
+        r = case.design.rules
+        return cls(r.max_impact_angle_deg, r.max_depth_over_width, r.belt_speed_band, r.max_bounce_diameters,
+                   r.max_landing_angle_deg)
+
+
+def landing_angle_deg(result: TransferFlow) -> float:
+    """Angle between the landing stream and the receiving belt's surface [deg] (NaN without a landing)."""
+    if result.landing is None or result.case.receiving_conveyor is None:
+        return math.nan
+    inc = math.radians(result.case.receiving_conveyor.inclination_deg)
+    vx, vz = float(result.landing.vx_mps[-1]), float(result.landing.vz_mps[-1])
+    along = vx * math.cos(inc) + vz * math.sin(inc)
+    across = -vx * math.sin(inc) + vz * math.cos(inc)  # negative: towards the belt
+    return math.degrees(math.atan2(-across, along))
+
+
 def design_checks(result: TransferFlow) -> list[Check]:
     """The checks a chute designer reads first, each against a stated guideline."""
     case = result.case
+    rules = Guidelines.of(case)
     checks: list[Check] = []
     for zone in result.zones:
         if zone.entry_source == "computed":
             checks.append(Check(
-                f"{zone.zone}_impact_angle", zone.incidence_deg, f"<= {IMPACT_ANGLE_GUIDELINE_DEG:g} deg",
-                zone.incidence_deg <= IMPACT_ANGLE_GUIDELINE_DEG,
+                f"{zone.zone}_impact_angle", zone.incidence_deg, f"<= {rules.impact_angle_deg:g} deg",
+                zone.incidence_deg <= rules.impact_angle_deg,
                 f"stream meets the {zone.zone} at {zone.incidence_deg:.1f} deg to its surface",
             ))
         if zone.zone == "spoon" and zone.entry_source == "computed":
@@ -495,14 +582,14 @@ def design_checks(result: TransferFlow) -> list[Check]:
             rebound = case.material.restitution * vn
             height = rebound**2 / (2 * G)
             checks.append(Check(
-                "spoon_bounce", rebound, f"rebound height < {BOUNCE_GUIDELINE_DIAMETERS:g} particle diameters",
-                height < BOUNCE_GUIDELINE_DIAMETERS * case.material.mean_diameter_m,
+                "spoon_bounce", rebound, f"rebound height < {rules.bounce_diameters:g} particle diameters",
+                height < rules.bounce_diameters * case.material.mean_diameter_m,
                 f"normal impact speed {vn:.2f} m/s rebounds at {rebound:.2f} m/s ({1000 * height:.0f} mm high)",
             ))
         ratio = zone.max_depth_ratio
         checks.append(Check(
-            f"{zone.zone}_thin_stream", ratio, f"depth/width <= {THIN_STREAM_GUIDELINE:g}",
-            bool(ratio <= THIN_STREAM_GUIDELINE),
+            f"{zone.zone}_thin_stream", ratio, f"depth/width <= {rules.depth_over_width:g}",
+            bool(ratio <= rules.depth_over_width),
             f"deepest stream {1000 * np.nanmax(zone.depth_m):.1f} mm over {1000 * zone.width_m:.0f} mm width",
         ))
         if zone.airborne_deg:
@@ -521,9 +608,16 @@ def design_checks(result: TransferFlow) -> list[Check]:
     if case.receiving_conveyor is not None and math.isfinite(result.landing_speed_along_belt_mps):
         vb = case.receiving_conveyor.belt_speed_mps
         v = result.landing_speed_along_belt_mps
-        ok = vb > 0 and abs(v - vb) <= BELT_SPEED_TOLERANCE * vb
+        ok = vb > 0 and abs(v - vb) <= rules.belt_speed_band * vb
         checks.append(Check(
-            "exit_vs_belt_speed", v / vb if vb > 0 else math.inf, f"within ±{100 * BELT_SPEED_TOLERANCE:g} % of belt speed",
+            "exit_vs_belt_speed", v / vb if vb > 0 else math.inf, f"within ±{100 * rules.belt_speed_band:g} % of belt speed",
             ok, f"lands at {v:.2f} m/s along the belt against a belt speed of {vb:.2f} m/s",
         ))
+        if rules.landing_angle_deg is not None:
+            angle = landing_angle_deg(result)
+            checks.append(Check(
+                "landing_angle", angle, f"<= {rules.landing_angle_deg:g} deg to the belt",
+                bool(angle <= rules.landing_angle_deg),
+                f"the stream lands at {angle:.1f} deg to the receiving belt",
+            ))
     return checks

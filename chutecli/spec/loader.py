@@ -150,6 +150,14 @@ def _check_references(case: Case, source: str | Path) -> None:
         if section is not None and section.liner not in case.liners:
             known = ", ".join(sorted(case.liners)) or "none defined"
             raise CaseError(source, f"{name}.liner", f"unknown liner {section.liner!r} (liners: {known})")
+    if case.design is not None:
+        for name in ("hood", "spoon"):
+            surface = getattr(case.design, name)
+            if surface is not None and surface.liner not in case.liners:
+                known = ", ".join(sorted(case.liners)) or "none defined"
+                raise CaseError(source, f"design.{name}.liner", f"unknown liner {surface.liner!r} (liners: {known})")
+        if case.receiving_conveyor is None:
+            raise CaseError(source, "receiving_conveyor", "missing: design needs the belt the stream is delivered to")
     if case.hood is None and case.chute_flow.hood_entry is not None:
         raise CaseError(source, "chute_flow.hood_entry", "given but the case has no hood")
     if case.spoon is None and case.chute_flow.spoon_entry is not None:

@@ -568,6 +568,100 @@ class Calibration(_Section):
     hopper: HopperTest = HopperTest()
 
 
+# ---------------------------------------------------------------- design (chute design; docs/design.md)
+class DesignSpace(_Section):
+    """The box hood and spoon must fit in, in the pulley frame [m]; the stream's landing is below it."""
+
+    x_min_m: Coordinate = -2.0
+    x_max_m: Coordinate = 5.0
+    z_min_m: Coordinate = -10.0
+    z_max_m: Coordinate = 2.0
+
+    @model_validator(mode="after")
+    def _ordered(self) -> "DesignSpace":
+        if not (self.x_min_m < self.x_max_m and self.z_min_m < self.z_max_m):
+            raise ValueError("expected x_min_m < x_max_m and z_min_m < z_max_m")
+        return self
+
+
+class DesignSurface(_Section):
+    """What the designer fixes of one surface; chute chooses its centre, radius and angles."""
+
+    liner: Identifier
+    width_m: SurfaceWidth
+    radius_min_m: ArcRadius = 0.2
+    radius_max_m: ArcRadius = 3.0
+    #: Hood only: the angle its arc ends at (0: the stream leaves it vertical, as the rig's hood).
+    theta_end_deg: ArcAngle = 0.0
+    #: Spoon only: longest straight run tangent to its exit chute may add [m] (0: none).
+    exit_straight_max_m: bounded(0, 20, "straight exit section [m]") = 0.0
+
+    @model_validator(mode="after")
+    def _radii(self) -> "DesignSurface":
+        if self.radius_min_m > self.radius_max_m:
+            raise ValueError("radius_min_m must not exceed radius_max_m")
+        return self
+
+
+DesignSpeeds = Annotated[list[BeltSpeed], Field(min_length=1, max_length=5)]
+DesignRates = Annotated[list[bounded(0.01, 20000, "feed rate [t/h]")], Field(min_length=1, max_length=5)]
+
+
+class DesignEnvelope(_Section):
+    """The operating points the design must serve: every belt speed with every feed rate."""
+
+    belt_speeds_mps: DesignSpeeds
+    feed_rates_tph: DesignRates
+    #: True: the receiving belt runs at the feed belt's speed at each point (the rig's straight-through
+    #: conveying); false: at receiving_conveyor.belt_speed_mps throughout.
+    receiving_follows_feed: Flag = False
+
+
+class DesignRules(_Section):
+    """The rules every operating point must keep (sources in docs/design.md)."""
+
+    max_impact_angle_deg: bounded(1, 60, "impact angle between stream and surface [deg]") = 20.0
+    max_depth_over_width: bounded(0.01, 1, "stream depth over its width (Roberts' thin stream)") = 0.25
+    #: Speed along the receiving belt within this share of the belt speed.
+    belt_speed_band: bounded(0.01, 1, "a share of the belt speed") = 0.10
+    #: Largest angle between the landing stream and the receiving belt's surface [deg].
+    max_landing_angle_deg: bounded(1, 90, "landing angle to the belt [deg]") = 30.0
+    #: Largest rebound off the spoon, in particle diameters.
+    max_bounce_diameters: bounded(0.1, 1000, "rebound height in particle diameters") = 10.0
+
+
+class DesignObjective(_Section):
+    """Weights of what a feasible design minimises (worst case over the envelope)."""
+
+    impact: bounded(0, 100, "weight") = 1.0
+    belt_speed: bounded(0, 100, "weight") = 1.0
+    #: Surface length of hood and spoon (wear, weight, cost), per metre.
+    size: bounded(0, 100, "weight") = 0.1
+
+
+class DesignSearch(_Section):
+    """Effort of the optimiser (scipy's differential evolution, then Nelder-Mead)."""
+
+    generations: counted(200, "generations of differential evolution per stage") = 12
+    population: counted(50, "population per variable") = 6
+    seed: Annotated[int, Field(strict=True, ge=0, lt=2**31)] = 17
+    #: Designs of the Pareto table (objective weights from all-impact to all-belt-speed).
+    pareto_points: counted(11, "designs in the Pareto table") = 5
+
+
+class Design(_Section):
+    """What ``chute design`` needs besides the conveyors and the material."""
+
+    hood: Optional[DesignSurface] = None
+    spoon: DesignSurface
+    space: DesignSpace = DesignSpace()
+    envelope: DesignEnvelope
+    rules: DesignRules = DesignRules()
+    objective: DesignObjective = DesignObjective()
+    search: DesignSearch = DesignSearch()
+# ---------------------------------------------------------------- end of design
+
+
 class Case(_Section):
     """One transfer at one operating point."""
 
@@ -589,6 +683,8 @@ class Case(_Section):
     recordings: Annotated[list[Recording], Field(max_length=100)] = []
     #: Bench-test geometry for ``chute calibrate`` (defaults: the paper's tests).
     calibration: Calibration = Calibration()
+    #: The brief of ``chute design`` (docs/design.md); other commands ignore it.
+    design: Optional[Design] = None
 
     _source: Optional[str] = PrivateAttr(default=None)
 

@@ -29,6 +29,7 @@ WRITERS = {
     "calibrate": ["calibrate", "slump", SLUMP, "--measured", SLUMP_MEASURED],
     "bench": ["bench", "slump", SLUMP],
     "sweep": ["sweep", HOOD_5TPH, "--vary", "liners.polystone.wall_friction=0.3,0.4"],
+    "design": ["design", CASES / "design" / "uow_rig.yaml"],
 }
 
 

@@ -115,8 +115,8 @@ RECORDINGS = {
 RECORDING_MESSAGES = {
     "unknown_method.yaml": "trajectory.methods[1]: expected one of 'cema_1997', 'cema_6', 'mhea', 'goodyear', 'booth', "
                            "'dunlop', 'golka', 'golka_divergent', 'korzen' or 'korzen_drag', got 'newton'",
-    "spoon_out_of_reach.yaml": "spoon: the stream never meets the spoon's circle: the stream cannot reach the spoon; "
-                               "move it or give chute_flow.spoon_entry",
+    "spoon_out_of_reach.yaml": "spoon: the stream never meets the spoon's circle: the stream cannot reach the spoon; move it: s"
+                               'poon.centre_m: [0.87, -0.615] would meet it at θ = 23.1 deg, 23.1 deg to its surface; or give chute_flow.spoon_entry, or let chute design place it',
     "missing_recording.yaml": "recordings[0].file: file not found: {here}/recordings/none.csv",
     "recording_repeated_angle.yaml": "{here}/recordings/repeated_angle.csv: line 4, column theta_deg: angle 45 deg is "
                                      "given again (first on line 2): give each bin once",

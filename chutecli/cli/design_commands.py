@@ -1,0 +1,82 @@
+"""``chute design``: hood and spoon synthesised from a brief (chutecli.design)."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import click
+
+from chutecli.cli.main import cli, domain_errors
+from chutecli.cli.options import case_argument, liggghts_option, np_option, out_option, overwrite_option, timeout_option
+from chutecli.io import output_folder
+
+
+@cli.command()
+@case_argument
+@out_option()
+@click.option("--verify-dem", is_flag=True,
+              help="Run the designed transfer in DEM (LIGGGHTS) at the envelope's corners and read the same rules "
+                   "from the DEM tables (runs in OUT/dem).")
+@np_option
+@liggghts_option
+@timeout_option
+@overwrite_option
+@domain_errors
+def design(case: Path, out: Path, verify_dem: bool, n_procs: int, liggghts: str | None, timeout_s: float | None,
+           overwrite: bool) -> None:
+    """Design hood and spoon for CASE's conveyors, material and design: section.
+
+    Optimises (scipy) the hood's and spoon's centres, radii and angles on Roberts'
+    chute-flow and the trajectory models so that every rule of design.rules holds at
+    every operating point of design.envelope (the worst case counts). Writes
+    OUT/designed.yaml (a valid, commented case file; compromise.yaml and exit status 2
+    when no design keeps every rule, the message naming the rule and by how much),
+    OUT/checks.csv (every rule at every operating point, designed and given geometry),
+    OUT/side_by_side.csv, OUT/pareto.csv, OUT/summary.json, OUT/design.png and
+    OUT/speeds.png.
+
+    Example: chute design cases/design/uow_rig.yaml --out out/design
+    """
+    from chutecli.design.outputs import write_design_outputs
+    from chutecli.design.search import DesignInfeasible, design_transfer, infeasible_message
+    from chutecli.errors import CaseError
+    from chutecli.spec.loader import load_case
+
+    from chutecli.io import check_output_folder
+
+    check_output_folder(out, overwrite=overwrite)  # before minutes of search, not after
+    loaded = load_case(case, check_recordings=False)
+    if loaded.design is None:
+        raise CaseError(case, "design", "missing: chute design needs a design: section (docs/design.md)")
+    profile = None
+    if verify_dem:
+        from chutecli.dem.engine import EngineProfile
+
+        profile = EngineProfile.find(liggghts, n_procs=n_procs, timeout_s=timeout_s)
+    start = time.perf_counter()
+    result = design_transfer(loaded, say=lambda s: click.echo(s, err=True))
+    seconds = time.perf_counter() - start
+    problem = infeasible_message(result)
+    with output_folder(out, overwrite=overwrite) as folder:
+        write_design_outputs(result, folder, seconds)
+        if profile is not None and problem is None:
+            from chutecli.design.verify import verify_with_dem
+
+            for line in verify_with_dem(result, folder, profile, say=lambda s: click.echo(s, err=True)):
+                click.echo(line)
+    e = result.chosen
+    click.echo(f"{loaded.name}: {len(e.points)} operating points, {result.evaluations} designs evaluated "
+               f"in {seconds:.1f} s")
+    if e.hood is not None:
+        h = e.hood
+        click.echo(f"  hood: centre ({h.centre_m[0]:g}, {h.centre_m[1]:g}) m, R {h.radius_m:g} m, "
+                   f"{h.theta_start_deg:g} -> {h.theta_end_deg:g} deg")
+    s = e.spoon
+    click.echo(f"  spoon: centre ({s.centre_m[0]:g}, {s.centre_m[1]:g}) m, R {s.radius_m:g} m, "
+               f"{s.theta_start_deg:g} -> {s.theta_end_deg:g} deg")
+    for rule, (r, p) in e.worst().items():
+        click.echo(f"  {rule}: {'ok' if r.ok else 'BROKEN'} - worst {r.value:.3g} (limit {r.limit:.3g}) at {p.label}")
+    if problem is not None:
+        raise DesignInfeasible(f"{problem}; the best compromise is in {out}")
+    click.echo(f"outputs in {out}")

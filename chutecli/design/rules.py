@@ -1,0 +1,210 @@
+"""The design rules of ``chute design``, each a margin read off one Roberts prediction.
+
+A rule turns a :class:`~chutecli.predict.transfer.TransferFlow` (one operating point)
+into a value, its limit and a normalised margin (positive: kept, negative: broken, in
+units of the limit's own scale), so that the optimiser can trade them and the report can
+say by how much a rule is missed.  The worst case over the envelope counts: the margin
+of a design is the smallest margin over its operating points.  Sources of each rule are
+in docs/design.md; :data:`RULES` is the registry the search, the tables and the docs use.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Callable, Optional
+
+import numpy as np
+
+from chutecli.constants import G
+from chutecli.predict.transfer import Guidelines, TransferFlow, ZoneFlow, landing_angle_deg
+from chutecli.spec.model import Case
+
+
+@dataclass(frozen=True)
+class Reading:
+    """A rule read at one operating point: its value, the limit, and the normalised margin."""
+
+    rule: str
+    value: float
+    limit: float
+    margin: float  # >= 0 kept; < 0 broken, in units of the rule's scale
+
+    @property
+    def ok(self) -> bool:
+        return self.margin >= 0
+
+
+@dataclass(frozen=True)
+class Rule:
+    """One design rule: what it bounds, its sense, its source, and how it is read."""
+
+    name: str
+    zone: str  # "hood", "spoon" or "belt"
+    what: str
+    sense: str  # "<=" or ">="
+    unit: str
+    source: str
+    read: Callable[[TransferFlow, Guidelines], Optional[tuple[float, float, float]]]  # value, limit, scale
+
+
+def _zone(flow: TransferFlow, name: str) -> Optional[ZoneFlow]:
+    return getattr(flow, name)
+
+
+def _impact(name: str):
+    def read(flow, rules):
+        zone = _zone(flow, name)
+        if zone is None or zone.entry_source != "computed":
+            return None
+        return zone.incidence_deg, rules.impact_angle_deg, rules.impact_angle_deg
+    return read
+
+
+def _thin(name: str):
+    def read(flow, rules):
+        zone = _zone(flow, name)
+        if zone is None:
+            return None
+        return zone.max_depth_ratio, rules.depth_over_width, rules.depth_over_width
+    return read
+
+
+def normal_reaction_g(kind: str, radius_m: float, theta_deg: np.ndarray, v_mps: np.ndarray) -> np.ndarray:
+    """Wall reaction per unit mass over g [-] of a stream at speed v on an arc (negative: no contact).
+
+    Hood (stream under the surface): v^2/(gR) - sin θ; spoon (stream on it): v^2/(gR) + sin θ
+    (the radial balance behind Roberts' eqs. 2 and 3 with the wall's reaction N >= 0).
+    """
+    sign = -1.0 if kind == "hood" else 1.0
+    return np.asarray(v_mps) ** 2 / (G * radius_m) + sign * np.sin(np.radians(theta_deg))
+
+
+def _contact(name: str):
+    def read(flow, rules):
+        zone = _zone(flow, name)
+        if zone is None:
+            return None
+        arc = getattr(flow.case, name)
+        riding = zone.on_surface(zone.theta_deg) & np.isfinite(zone.v_mps)
+        reaction = normal_reaction_g(name, arc.radius_m, zone.theta_deg[riding], zone.v_mps[riding])
+        value = float(np.min(reaction)) if reaction.size else -1.0
+        flown = sum(abs(b - a) for a, b in zone.airborne_deg)
+        if zone.ended == "left_surface":
+            flown += abs(arc.theta_end_deg - zone.exit_theta_deg)
+        if flown > 0:  # a flight's take-off has zero reaction: say how much of the arc it skips
+            value = min(value, -flown / 90.0)
+        return value, 0.0, 1.0
+    return read
+
+
+def _stall(name: str):
+    def read(flow, rules):
+        zone = _zone(flow, name)
+        if zone is None:
+            return None
+        arc = getattr(flow.case, name)
+        if zone.ended == "stalled":
+            span = abs(arc.theta_end_deg - zone.entry_theta_deg) or 1.0
+            return -abs(arc.theta_end_deg - zone.exit_theta_deg) / span, 0.0, 1.0
+        return float(np.nanmin(zone.v_mps)), 0.0, 1.0
+    return read
+
+
+def _bounce(flow, rules):
+    zone = flow.spoon
+    if zone is None or zone.entry_source != "computed":
+        return None
+    vn = zone.impact_speed_mps * math.sin(math.radians(zone.incidence_deg))
+    height = (flow.case.material.restitution * vn) ** 2 / (2 * G)
+    return height / flow.case.material.mean_diameter_m, rules.bounce_diameters, rules.bounce_diameters
+
+
+def _belt_speed(flow, rules):
+    rc = flow.case.receiving_conveyor
+    if rc is None or not math.isfinite(flow.landing_speed_along_belt_mps) or rc.belt_speed_mps <= 0:
+        return None
+    return abs(flow.landing_speed_along_belt_mps / rc.belt_speed_mps - 1.0), rules.belt_speed_band, rules.belt_speed_band
+
+
+def _landing(flow, rules):
+    angle = landing_angle_deg(flow)
+    if not math.isfinite(angle) or rules.landing_angle_deg is None:
+        return None
+    return angle, rules.landing_angle_deg, rules.landing_angle_deg
+
+
+_ROBERTS = "Roberts (2003) as used by Hastie, Grima & Wypych (2008), section 6.2"
+RULES: dict[str, Rule] = {r.name: r for r in (
+    Rule("hood_impact_angle", "hood", "angle between the discharged stream and the hood at impact", "<=", "deg",
+         "chute's guideline (docs/design.md): the paper's section 6.1 keeps 'the angle of incidence ... small'",
+         _impact("hood")),
+    Rule("spoon_impact_angle", "spoon", "angle between the falling stream and the spoon at impact", "<=", "deg",
+         "the paper, section 6.1 and Figure 17(b): a large incidence slows the stream and makes it bounce",
+         _impact("spoon")),
+    Rule("spoon_bounce", "spoon", "rebound height off the spoon", "<=", "particle diameters",
+         "the paper, Figure 17(b) (position B); restitution from Table 1's bench test", _bounce),
+    Rule("hood_thin_stream", "hood", "stream depth over its width", "<=", "-",
+         f"{_ROBERTS}: eq. 1 assumes a thin stream", _thin("hood")),
+    Rule("spoon_thin_stream", "spoon", "stream depth over its width", "<=", "-",
+         f"{_ROBERTS}: eq. 1 assumes a thin stream", _thin("spoon")),
+    Rule("hood_contact", "hood", "wall reaction over g along the hood (the stream rides it)", ">=", "g",
+         "methods.md: Roberts' hood flow holds while v^2 >= g R sin θ", _contact("hood")),
+    Rule("spoon_contact", "spoon", "wall reaction over g along the spoon, to its exit", ">=", "g",
+         "methods.md: Roberts' spoon flow, contact kept", _contact("spoon")),
+    Rule("hood_stall", "hood", "least speed on the hood", ">=", "m/s", "the paper, section 1: stagnation, blockage",
+         _stall("hood")),
+    Rule("spoon_stall", "spoon", "least speed on the spoon", ">=", "m/s",
+         "the paper, section 6.1: position B builds up at the spoon exit", _stall("spoon")),
+    Rule("exit_vs_belt_speed", "belt", "|speed along the receiving belt / belt speed - 1|", "<=", "-",
+         "the paper, section 1 (exit velocity 'closely matches the speed of the receiving conveyor'); CEMA (2005)",
+         _belt_speed),
+    Rule("landing_angle", "belt", "angle between the landing stream and the receiving belt", "<=", "deg",
+         "CEMA (2005): load in the direction of belt travel; the limit is chute's guideline", _landing),
+)}
+
+
+def read_rules(flow: TransferFlow, names: Optional[list[str]] = None) -> list[Reading]:
+    """Every applicable rule of :data:`RULES` (or the named ones) read at one operating point."""
+    rules = Guidelines.of(flow.case)
+    out = []
+    for name in names or RULES:
+        rule = RULES[name]
+        got = rule.read(flow, rules)
+        if got is None:
+            continue
+        value, limit, scale = got
+        if not math.isfinite(value):
+            margin = -1.0
+        else:
+            margin = (limit - value) / scale if rule.sense == "<=" else (value - limit) / scale
+        out.append(Reading(name, float(value), float(limit), float(margin)))
+    return out
+
+
+def fits_space(case: Case) -> Reading:
+    """How far hood and spoon stay inside the design's box [m] (negative: the largest excursion).
+
+    The spoon's exit must also stay above the receiving belt's surface.
+    """
+    space = case.design.space
+    z_floor = max(space.z_min_m, case.receiving_conveyor.surface_z_m) if case.receiving_conveyor else space.z_min_m
+    worst = math.inf
+    for kind in ("hood", "spoon"):
+        arc = getattr(case, kind)
+        if arc is None:
+            continue
+        theta = np.linspace(arc.theta_start_deg, arc.theta_end_deg, 61)
+        pts = np.array([arc.point(t) for t in theta] + [arc.exit_point()])
+        floor = z_floor if kind == "spoon" else space.z_min_m
+        inside = np.minimum.reduce([pts[:, 0] - space.x_min_m, space.x_max_m - pts[:, 0],
+                                    pts[:, 1] - floor, space.z_max_m - pts[:, 1]])
+        worst = min(worst, float(inside.min()))
+    return Reading("fits_space", worst, 0.0, worst / 0.1)  # scale: 100 mm
+
+
+#: Besides :data:`RULES`: the box, and a stream that reaches every surface and the belt at all.
+GEOMETRY_RULES = {
+    "fits_space": "hood and spoon inside design.space, the spoon's exit above the receiving belt [m]; the designer's",
+    "stream_path": "the stream meets the hood, the spoon and the belt (chute flow computes every zone)",
+}

@@ -1,0 +1,113 @@
+"""``chute design`` end to end on the rig's brief, at one operating point and a small search.
+
+The search is cut to 10 generations of 6 per variable (about 3 s of CPU a design) so that
+the properties can be tried on several briefs; the full envelope and search are
+benchmarks (docs/design.md).  What is checked is exact, not toleranced: a design is read
+back from the file written and predicted again by chute flow's own code.
+"""
+
+from __future__ import annotations
+
+import copy
+import re
+
+import pytest
+import yaml
+from click.testing import CliRunner
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from chutecli.cli.main import cli
+from chutecli.design.layout import operating_points
+from chutecli.design.search import design_transfer, evaluate, infeasible_message
+from chutecli.predict.transfer import predict_flow
+from chutecli.spec.loader import case_from_mapping, load_case
+from tests.conftest import CASES
+
+BRIEF = CASES / "design" / "uow_rig.yaml"
+
+
+def small_brief(**rules) -> dict:
+    data = yaml.safe_load(BRIEF.read_text())
+    data["design"]["envelope"] = {"belt_speeds_mps": [3.0], "feed_rates_tph": [5]}
+    data["design"]["search"] = {"generations": 10, "population": 6, "pareto_points": 2}
+    data["design"]["rules"] = rules
+    return data
+
+
+@pytest.fixture(scope="module")
+def designed(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("design")
+    brief = folder / "brief.yaml"
+    brief.write_text(yaml.safe_dump(small_brief(), sort_keys=False))
+    result = CliRunner().invoke(cli, ["design", str(brief), "--out", str(folder / "out")])
+    return folder / "out", result
+
+
+def test_design_writes_a_case_that_chute_check_accepts(designed):
+    out, result = designed
+    assert result.exit_code == 0, result.output
+    for name in ("designed.yaml", "checks.csv", "side_by_side.csv", "pareto.csv", "summary.json", "design.png",
+                 "speeds.png"):
+        assert (out / name).is_file(), name
+    check = CliRunner().invoke(cli, ["check", str(out / "designed.yaml")])
+    assert check.exit_code == 0, check.output
+    text = (out / "designed.yaml").read_text()
+    assert "hood_impact_angle" in text and "exit_vs_belt_speed" in text  # each value says which rule set it
+
+
+def test_the_design_keeps_its_own_rules_read_back_from_the_file(designed):
+    out, _ = designed
+    case = load_case(out / "designed.yaml")
+    again = evaluate(case, case.hood, case.spoon, operating_points(case))
+    assert not any(again.failures)
+    assert all(r.ok for readings in again.readings for r in readings), again.shortfalls()
+    assert again.space.ok
+
+
+def test_flow_checks_of_the_file_use_the_design_rules(designed):
+    out, _ = designed
+    case = load_case(out / "designed.yaml")
+    point = case.model_copy(update={"feed_conveyor": case.feed_conveyor.model_copy(
+        update={"belt_speed_mps": 3.0, "feed_rate_tph": 5.0})})
+    checks = {c.name: c for c in predict_flow(point).checks}
+    assert "landing_angle" in checks  # only a case with design.rules states a landing angle
+    assert all(c.ok for c in checks.values()), [c.message for c in checks.values() if not c.ok]
+
+
+def test_an_infeasible_request_names_the_rule_and_by_how_much(tmp_path):
+    brief = tmp_path / "brief.yaml"
+    brief.write_text(yaml.safe_dump(small_brief(max_depth_over_width=0.01), sort_keys=False))
+    result = CliRunner().invoke(cli, ["design", str(brief), "--out", str(tmp_path / "out")])
+    assert result.exit_code == 2
+    line = result.output.strip().splitlines()[-1]
+    m = re.search(r"(?:hood|spoon)_thin_stream ([0-9.]+) against <= 0.01 \(missed by ([0-9.]+)\)", line)
+    assert m, line
+    assert float(m.group(2)) == pytest.approx(float(m.group(1)) - 0.01, rel=2e-2)  # 3 significant figures each
+    assert (tmp_path / "out" / "compromise.yaml").is_file() or (tmp_path / "out" / "compromise.txt").is_file()
+    assert not (tmp_path / "out" / "designed.yaml").exists()
+
+
+@settings(max_examples=3, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(limit=st.floats(4.0, 20.0))
+def test_tightening_the_impact_rule_never_yields_a_design_that_breaks_it(limit):
+    brief = case_from_mapping(small_brief(max_impact_angle_deg=limit), BRIEF)
+    result = design_transfer(brief)
+    message = infeasible_message(result)
+    if message is None:
+        e = evaluate(result.case, result.case.hood, result.case.spoon, operating_points(result.case))
+        impacts = [r.value for readings in e.readings for r in readings if r.rule.endswith("impact_angle")]
+        assert impacts and max(impacts) <= limit
+    else:
+        assert re.search(r": [a-z_]+ .* \(missed by ", message), message
+
+
+def test_a_brief_without_design_section_is_refused(tmp_path):
+    data = copy.deepcopy(small_brief())
+    del data["design"]
+    brief = tmp_path / "brief.yaml"
+    brief.write_text(yaml.safe_dump(data, sort_keys=False))
+    result = CliRunner().invoke(cli, ["design", str(brief), "--out", str(tmp_path / "out")])
+    assert result.exit_code == 2
+    assert "design: missing" in result.output
+    assert not (tmp_path / "out").exists()
