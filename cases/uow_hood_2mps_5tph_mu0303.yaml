@@ -36,7 +36,7 @@ hood:                               # radius and centre not stated: chosen so th
   width_m: 0.3                      # not stated; as wide as the belt
   liner: polystone                  # section 3: lined with 6 mm Polystone Ultra
 spoon:                              # Table 4: Phi = 14.5 deg at 2 m/s; radius and centre not stated
-  centre_m: [0.8703, -0.615]          # placed by cases/place_spoons.py
+  centre_m: [0.8703, -0.615]          # placed on chute's stream (docs/design.md, the rig's spoons)
   radius_m: 0.5
   theta_start_deg: 15
   theta_end_deg: 80

@@ -3,7 +3,7 @@
 # (the paper's Table 2).  Where the paper gives no dimension, the value below is a
 # plausible choice and its comment says so.
 name: UOW spoon, 1 m/s, 2 t/h, Phi 17 deg (1mps)
-description: Hastie, Grima & Wypych (2008), section 6 and Table 4 - spoon at 1 m/s, 2 t/h, Phi = 17 deg; spoon placed by cases/place_spoons.py
+description: Hastie, Grima & Wypych (2008), section 6 and Table 4 - spoon at 1 m/s, 2 t/h, Phi = 17 deg; spoon placed on chute's stream 8 deg past Phi
 material:
   particle_diameter_m: 0.00465      # Table 1: equivalent volume diameter (50 particles)
   particle_density_kgm3: 919.2      # Table 1
@@ -30,7 +30,7 @@ feed_conveyor:
   liner: belt
 # section 6.1: no hood at 1 m/s; the trajectory meets the spoon directly
 spoon:                              # Table 4: Phi = 17 deg; radius and centre not stated:
-  centre_m: [0.7353, -0.1309]          # placed by cases/place_spoons.py (8 deg past the start)
+  centre_m: [0.7353, -0.1309]          # placed on chute's stream 8 deg past the start (docs/design.md, the rig's spoons)
   radius_m: 0.5
   theta_start_deg: 17
   theta_end_deg: 80

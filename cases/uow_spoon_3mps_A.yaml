@@ -3,7 +3,7 @@
 # (the paper's Table 2).  Where the paper gives no dimension, the value below is a
 # plausible choice and its comment says so.
 name: UOW spoon, 3 m/s, 2 t/h, Phi 9.5 deg (3mps_A)
-description: Hastie, Grima & Wypych (2008), section 6 and Table 4 - spoon at 3 m/s, 2 t/h, Phi = 9.5 deg; spoon placed by cases/place_spoons.py
+description: Hastie, Grima & Wypych (2008), section 6 and Table 4 - spoon at 3 m/s, 2 t/h, Phi = 9.5 deg; spoon placed on chute's stream 8 deg past Phi
 material:
   particle_diameter_m: 0.00465      # Table 1: equivalent volume diameter (50 particles)
   particle_density_kgm3: 919.2      # Table 1
@@ -36,7 +36,7 @@ hood:                               # radius and centre not stated: chosen so th
   width_m: 0.3                      # not stated; as wide as the belt
   liner: polystone                  # section 3: lined with 6 mm Polystone Ultra
 spoon:                              # Table 4: Phi = 9.5 deg; radius and centre not stated:
-  centre_m: [0.8869, -0.6601]          # placed by cases/place_spoons.py (8 deg past the start)
+  centre_m: [0.8869, -0.6601]          # placed on chute's stream 8 deg past the start (docs/design.md, the rig's spoons)
   radius_m: 0.5
   theta_start_deg: 9.5
   theta_end_deg: 80

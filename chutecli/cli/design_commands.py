@@ -16,8 +16,8 @@ from chutecli.io import output_folder
 @case_argument
 @out_option()
 @click.option("--verify-dem", is_flag=True,
-              help="Run the designed transfer in DEM (LIGGGHTS) at the envelope's corners and read the same rules "
-                   "from the DEM tables (runs in OUT/dem).")
+              help="Run the design in DEM (LIGGGHTS) at the envelope's corners, coarse-grained where valid, and read "
+                   "the belt-speed and stall rules from the DEM tables (runs in OUT/dem, table OUT/dem_checks.csv).")
 @np_option
 @liggghts_option
 @timeout_option
@@ -60,11 +60,9 @@ def design(case: Path, out: Path, verify_dem: bool, n_procs: int, liggghts: str 
     problem = infeasible_message(result)
     with output_folder(out, overwrite=overwrite) as folder:
         write_design_outputs(result, folder, seconds)
+        verified = None
         if profile is not None and problem is None:
-            from chutecli.design.verify import verify_with_dem
-
-            for line in verify_with_dem(result, folder, profile, say=lambda s: click.echo(s, err=True)):
-                click.echo(line)
+            verified = _verify(result, folder, profile)
     e = result.chosen
     click.echo(f"{loaded.name}: {len(e.points)} operating points, {result.evaluations} designs evaluated "
                f"in {seconds:.1f} s")
@@ -77,6 +75,32 @@ def design(case: Path, out: Path, verify_dem: bool, n_procs: int, liggghts: str 
                f"{s.theta_start_deg:g} -> {s.theta_end_deg:g} deg")
     for rule, (r, p) in e.worst().items():
         click.echo(f"  {rule}: {'ok' if r.ok else 'BROKEN'} - worst {r.value:.3g} (limit {r.limit:.3g}) at {p.label}")
+    if verified is not None:
+        for row in verified.to_dict("records"):
+            click.echo(f"  DEM at {row['belt_speed_mps']:g} m/s, {row['feed_rate_tph']:g} t/h (k = {row['coarse_graining']:g}): "
+                       f"spoon exit {row['dem_exit_mps']:.2f} ± {row['dem_exit_half_interval_mps']:.2f} m/s against "
+                       f"Roberts {row['roberts_exit_mps']:.2f}; belt speed rule "
+                       f"{'ok' if row['dem_exit_vs_belt_speed_ok'] else 'BROKEN'}, "
+                       f"{'no stall' if row['dem_no_stall'] else 'STALL or build-up'}")
     if problem is not None:
-        raise DesignInfeasible(f"{problem}; the best compromise is in {out}")
+        raise DesignInfeasible(f"{problem}; the best compromise is in {out}"
+                               + ("; --verify-dem not run" if profile is not None else ""))
     click.echo(f"outputs in {out}")
+
+
+def _verify(result, folder: Path, profile):
+    """--verify-dem: the corners in DEM, each reduced like ``chute dem run``; the table in dem_checks.csv."""
+    from chutecli.analysis.dem_reduce import reduce_run
+    from chutecli.analysis.dem_tables import read_dem_results
+    from chutecli.dem.run import run_dem
+    from chutecli.design.verify import verify_with_dem
+    from chutecli.io import write_csv
+    from chutecli.report.outputs import write_dem_outputs
+
+    def run(case, directory):
+        run_dem(case, directory, profile)
+        write_dem_outputs(reduce_run(directory))
+
+    table = verify_with_dem(result, folder, run, read_dem_results, say=lambda s: click.echo(s, err=True))
+    write_csv(folder / "dem_checks.csv", table)
+    return table

@@ -219,6 +219,15 @@ def _polish(cost, x0, bounds, maxfev: int) -> np.ndarray:
     return res.x if res.fun <= cost(x0) else np.asarray(x0)
 
 
+def _reached(e: Optional[Evaluation], brief: Case, surface: str, stream: str) -> Evaluation:
+    """The stage's best, or :class:`DesignInfeasible` when some operating point's stream misses it."""
+    if e is None or any(e.failures):
+        why = next((f for f in (e.failures if e else []) if f), f"no {surface} catches every {stream}")
+        raise DesignInfeasible(f"{brief.source}: design.{surface}: no {surface} found that every {stream} of the "
+                               f"envelope meets: {why}")
+    return e
+
+
 HOOD_RULES = ["hood_impact_angle", "hood_thin_stream", "hood_contact", "hood_stall"]
 
 
@@ -276,11 +285,7 @@ def design_transfer(brief: Case, say: Callable[[str], None] = lambda s: None) ->
 
         say(f"hood: searching centre, radius and angles over {len(points)} operating points ...")
         xh = _search(hood_cost, bounds, brief)
-        best = hood_eval(xh)
-        if best is None or any(best.failures):
-            why = next((f for f in (best.failures if best else []) if f), "no hood catches every discharge")
-            raise DesignInfeasible(f"{brief.source}: design.hood: no hood found that every discharge of the envelope "
-                                   f"meets: {why}")
+        best = _reached(hood_eval(xh), brief, "hood", "discharge")
         hood = best.hood
         stage_x["hood"] = xh.tolist()
         upstream = best.flows
@@ -317,11 +322,7 @@ def design_transfer(brief: Case, say: Callable[[str], None] = lambda s: None) ->
 
     say("spoon: searching centre, radius and angles ...")
     xs = _search(spoon_cost, bounds, brief)
-    chosen = spoon_eval(xs)
-    if chosen is None or any(chosen.failures):
-        why = next((f for f in (chosen.failures if chosen else []) if f), "no spoon catches every fall")
-        raise DesignInfeasible(f"{brief.source}: design.spoon: no spoon found that every fall of the envelope meets: "
-                               f"{why}")
+    chosen = _reached(spoon_eval(xs), brief, "spoon", "fall")
     stage_x["spoon"] = xs.tolist()
 
     say(f"trade-off: {d.search.pareto_points} designs from gentlest impact to closest belt speed ...")

@@ -1,0 +1,116 @@
+"""``chute design --verify-dem``: the designed transfer in DEM at the envelope's corners.
+
+Each corner (lowest and highest belt speed with lowest and highest feed rate) is run in
+LIGGGHTS through the same path as ``chute dem run`` and reduced to the same tables; the
+rules DEM's tables can show are read from them beside Roberts' values:
+
+* ``exit_vs_belt_speed``: the liner layer's speed in the spoon's last populated bin, along
+  the receiving belt's direction, against the belt speed (a 95 % interval from the bin's
+  standard deviation over its samples; the samples are frames of the same particles, so the
+  interval is narrower than an interval over independent particles would be);
+* ``spoon_stall``: the spoon's last bin is populated and the steady flow the reduction measures
+  (``plateau_flow_kgs`` of summary.json) is at least 90 % of the feed rate (no build-up);
+* Roberts against DEM: the spoon's exit speed of both, the difference against DEM's interval.
+
+Coarse-graining (docs/coarse-graining.md): the largest k of those validated there (1.5, 2)
+that keeps the feed belt's burden at least ``MIN_PARCELS_DEEP`` parcels deep; below that
+the run is full size.  The spoon itself was not part of that validation: a DEM verdict at
+k > 1 says so.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+import pandas as pd
+
+from chutecli.design.layout import OperatingPoint, case_at
+from chutecli.design.search import DesignResult
+from chutecli.predict.trajectory import burden
+
+#: Coarse-graining factors validated in docs/coarse-graining.md (hood and trajectory tables).
+VALIDATED_K = (2.0, 1.5)
+#: A coarse-grained burden must be this many parcels high on the feed belt: at 2 m/s and 5 t/h
+#: the rig's burden is 2.9 pellets high (13 mm; its DEM stream's centres span 7.7 mm), and there
+#: k = 1.5 (1.9 parcels) held while k = 2 (1.4 parcels) did not (docs/coarse-graining.md).
+MIN_PARCELS_DEEP = 1.5
+#: Share of the feed rate the steady flow must reach (no build-up).
+DELIVERY_SHARE = 0.9
+
+
+def corners(points: list[OperatingPoint]) -> list[OperatingPoint]:
+    """The envelope's corners: lowest and highest belt speed with lowest and highest feed rate."""
+    speeds = sorted({p.belt_speed_mps for p in points})
+    rates = sorted({p.feed_rate_tph for p in points})
+    keep = {(v, q) for v in (speeds[0], speeds[-1]) for q in (rates[0], rates[-1])}
+    return [p for p in points if (p.belt_speed_mps, p.feed_rate_tph) in keep]
+
+
+def coarse_graining_factor(case) -> float:
+    """The largest validated k that keeps the burden MIN_PARCELS_DEEP parcels deep (1: full size).
+
+    A brief that sets the simulated size itself (``dem.particle_diameter_m``, a smoke run's, or
+    ``dem.coarse_graining``) keeps it.
+    """
+    if case.dem.particle_diameter_m is not None or case.dem.coarse_graining != 1.0:
+        return float(case.dem.coarse_graining)
+    depth = burden(case).height_m / case.material.mean_diameter_m
+    return next((k for k in VALIDATED_K if depth / k >= MIN_PARCELS_DEEP), 1.0)
+
+
+def _spoon_exit(tables) -> tuple[float, float, float, float]:
+    """θ [deg], mean speed [m/s], its 95 % half-interval [m/s] and samples of the spoon's last populated bin."""
+    t = tables.tables.get("spoon")
+    if t is None:
+        return math.nan, math.nan, math.nan, 0.0
+    ok = np.flatnonzero(t.valid & (t.n > 0))
+    if not ok.size:
+        return math.nan, math.nan, math.nan, 0.0
+    i = ok[-1]
+    n = float(t.n[i])
+    half = 1.96 * float(t.v_std_mps[i]) / math.sqrt(n) if n > 1 else math.inf
+    return float(t.theta_deg[i]), float(t.v_avg_mps[i]), half, n
+
+
+def verify_with_dem(result: DesignResult, folder: Path, run: Callable, read: Callable,
+                    say: Callable[[str], None] = lambda s: None) -> pd.DataFrame:
+    """Run every corner with ``run(case, directory)`` and read its tables with ``read(directory)``.
+
+    Returns one row per corner: k, Roberts' and DEM's spoon exit speed, the belt-speed rule in DEM
+    with its interval, the delivery share, and whether DEM agrees with Roberts within DEM's interval.
+    """
+    designed = result.case
+    band = designed.design.rules.belt_speed_band
+    flows = dict(zip([(p.belt_speed_mps, p.feed_rate_tph) for p in result.chosen.points], result.chosen.flows))
+    rows = []
+    for p in corners(result.chosen.points):
+        base = case_at(designed, p)
+        k = coarse_graining_factor(base)
+        case = base.model_copy(update={"dem": base.dem.model_copy(update={"coarse_graining": k})})
+        directory = folder / "dem" / f"v{p.belt_speed_mps:g}_q{p.feed_rate_tph:g}".replace(".", "p")
+        say(f"DEM at {p.label} (k = {k:g}) in {directory.name} ...")
+        run(case, directory)
+        tables = read(directory)
+        theta, v_dem, half, n = _spoon_exit(tables)
+        flow = flows[(p.belt_speed_mps, p.feed_rate_tph)]
+        v_rob = float(flow.spoon.at(np.array([theta]))[0][0]) if flow is not None and math.isfinite(theta) else math.nan
+        incl = math.radians(designed.receiving_conveyor.inclination_deg)
+        along = lambda v: v * math.cos(math.radians(theta - 90.0) + incl) if math.isfinite(theta) else math.nan  # noqa: E731
+        vb = p.receiving_speed_mps
+        plateau, feed = tables.summary.get("plateau_flow_kgs"), tables.summary.get("feed_rate_kgs")
+        share = float(plateau) / float(feed) if plateau is not None and feed else math.nan
+        ratio = along(v_dem) / vb if vb > 0 else math.nan
+        rows.append({
+            "belt_speed_mps": p.belt_speed_mps, "feed_rate_tph": p.feed_rate_tph, "coarse_graining": k,
+            "spoon_exit_theta_deg": theta, "samples": n,
+            "roberts_exit_mps": v_rob, "dem_exit_mps": v_dem, "dem_exit_half_interval_mps": half,
+            "dem_agrees_with_roberts": bool(abs(v_dem - v_rob) <= half) if math.isfinite(v_rob) else False,
+            "dem_along_belt_over_belt_speed": ratio,
+            "dem_exit_vs_belt_speed_ok": bool(abs(ratio - 1) + along(half) / vb <= band) if math.isfinite(ratio) else False,
+            "steady_flow_share": share,
+            "dem_no_stall": bool(math.isfinite(v_dem) and share >= DELIVERY_SHARE),
+        })
+    return pd.DataFrame(rows)
