@@ -122,3 +122,35 @@ def test_size_distribution_mean(paper_case_dict):
     ]
     case = case_from_mapping(data, "x.yaml")
     assert case.material.mean_diameter_m == pytest.approx(0.004375 * 0.8537 + 0.00318 * 0.1463)
+
+
+def test_a_case_or_recordings_file_above_the_size_limit_is_one_line(tmp_path):
+    """16 MiB is read, one byte more is refused before it is parsed (exit 2, one line),
+    for the case file and for a recordings file it names."""
+    import yaml
+    from click.testing import CliRunner
+
+    from chutecli.cli.main import cli
+    from chutecli.spec.files import MAX_FILE_BYTES
+
+    def check(path):
+        res = CliRunner().invoke(cli, ["check", str(path)])
+        lines = res.output.strip().splitlines()
+        assert res.exit_code == 2 and len(lines) == 1, res.output
+        return lines[0]
+
+    big_case = tmp_path / "big.yaml"
+    text = (CASES / "uow_hood_2mps_5tph.yaml").read_text()
+    big_case.write_text(text + "#" * (MAX_FILE_BYTES + 1 - len(text.encode())))
+    assert check(big_case) == f"Error: {big_case}: file too large ({MAX_FILE_BYTES + 1} bytes; at most {MAX_FILE_BYTES} are read)"
+
+    big_csv = tmp_path / "big.csv"
+    csv = (CASES / "recordings" / "uow_hood_2mps_5tph.csv").read_text()
+    big_csv.write_text(csv + "#" * (MAX_FILE_BYTES + 1 - len(csv.encode())))
+    data = yaml.safe_load(text)
+    data["recordings"][0]["file"] = str(big_csv)
+    case = tmp_path / "case.yaml"
+    case.write_text(yaml.safe_dump(data))
+    assert f"{big_csv}: file too large" in check(case)
+    big_csv.write_text(csv + "#" * (MAX_FILE_BYTES - len(csv.encode())))  # exactly the limit: read
+    assert CliRunner().invoke(cli, ["check", str(case)]).exit_code == 0
