@@ -35,7 +35,8 @@ from chutecli.calibrate.measure import QUANTITIES, BenchMeasurement, measure_run
 from chutecli.calibrate.measured import MeasuredSet
 from chutecli.calibrate.parallel import Cancel, run_parallel
 from chutecli.dem.engine import EngineProfile
-from chutecli.errors import CaseError, ChuteError, OutputExistsError
+from chutecli.dem.manifest import read_manifest
+from chutecli.errors import CaseError, ChuteError, OutputExistsError, RunError
 from chutecli.spec.model import FRICTION_RANGE, Case
 from chutecli.spec.overrides import with_overrides, write_case
 
@@ -239,7 +240,8 @@ class QuantityResult:
 def analyse_quantity(quantity: str, measured: float, uncertainty: float, parameters: Sequence[float],
                      simulated: Sequence[float], kind: FitKind = "auto") -> QuantityResult:
     """Fit, solve and judge one quantity (see the module docstring)."""
-    res = QuantityResult(quantity, measured, uncertainty, [float(p) for p in parameters], [float(v) for v in simulated])
+    res = QuantityResult(quantity, measured, uncertainty, [float(p) for p in parameters],
+                         [math.nan if v is None else float(v) for v in simulated])
     ok = [(p, v) for p, v in zip(parameters, simulated) if v is not None and math.isfinite(v)]
     if len(ok) < 2:
         res.note = "fewer than two runs measured this quantity"
@@ -478,6 +480,11 @@ def calibrate(case: Case, test: str, measured: MeasuredSet, out: Path, profile: 
             if not (out / "runs" / _slug(parameter, v) / "run.json").is_file():
                 raise OutputExistsError(f"--reanalyse: no run at {parameter} = {v:g} in {out / 'runs'}; "
                                         "run the calibration without --reanalyse first")
+            run = out / "runs" / _slug(parameter, v)
+            found = read_manifest(run, kind="bench").test
+            if found != test:  # another test's quantities: none of this test's would be measured
+                raise RunError(run / "run.json", f"a {found} run, not a {test} run: --reanalyse measures the "
+                                                 f"{test} runs of this calibration")
     else:
         check_output(out, case, overwrite=overwrite)
     with output_folder(out, overwrite=overwrite or reanalyse, seed_by_link=True,

@@ -278,6 +278,24 @@ def test_undetermined_by_the_runs_is_a_run_failure(tmp_path):
     assert "results in" in line and (out / "calibration.json").is_file()  # a result all the same
 
 
+def test_reanalyse_refuses_runs_of_another_test(tmp_path):
+    """--reanalyse of a hopper calibration over the recorded slump run: one line naming the
+    run's manifest, exit 3, nothing written (it was an internal error: no slump run measures
+    the hopper's discharge time)."""
+    out = tmp_path / "out"
+    for name in ("restraint_0", "restraint_1"):
+        shutil.copytree(BENCH_RUNS / "slump", out / "runs" / name)
+    (out / "calibration.json").write_text('{"earlier": true}\n')
+    res = run("calibrate", "hopper", CASES / "calibration" / "uow_pellets_hopper.yaml",
+              "--measured", CASES / "calibration" / "uow_pellets_hopper_measured.csv",
+              "--out", out, "--reanalyse", "--no-confirm")
+    line = one_line_error(res, 3)
+    assert line == (f"Error: {out / 'runs' / 'restraint_0' / 'run.json'}: a slump run, not a hopper run: "
+                    "--reanalyse measures the hopper runs of this calibration")
+    assert (out / "calibration.json").read_text() == '{"earlier": true}\n'
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]
+
+
 def test_run_folders_reads_the_absolute_paths_of_older_calibrations(tmp_path):
     import json
 
