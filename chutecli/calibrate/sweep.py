@@ -77,7 +77,7 @@ def _csv_design(path: Path) -> list[dict[str, Any]]:
         if len(cells) != len(header):
             raise CaseError(source, f"line {no}", f"expected {len(header)} cells, got {len(cells)}")
         run = {h: parse_value(c) for h, c in zip(header, cells) if c != ""}
-        run["_line"] = f"line {no}"
+        run["_line"] = f"{source}, line {no}"  # a run's bad key is the design file's line, not the case's
         runs.append(run)
     return runs
 
@@ -102,7 +102,7 @@ def _yaml_design(path: Path) -> list[dict[str, Any]]:
     for i, r in enumerate(runs):
         if not isinstance(r, dict):
             raise CaseError(source, f"runs[{i}]", "expected a mapping of key paths to values")
-        out.append({**{str(k): v for k, v in r.items()}, "_line": f"runs[{i}]"})
+        out.append({**{str(k): v for k, v in r.items()}, "_line": f"{source}: runs[{i}]"})
     return out
 
 

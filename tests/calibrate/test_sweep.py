@@ -84,3 +84,17 @@ def test_dem_plan_checks_every_deck(tmp_path):
         plan_sweep(load_case(HOOD), [{"dem.timestep_fraction": 0.15}, {"dem.timestep_fraction": 0.45, "_line": "line 3"}],
                    engine="dem")
     assert info.value.key == "dem.timestep_fraction" and "(line 3)" in info.value.message
+
+
+@pytest.mark.parametrize("name, text, where", [
+    ("design.csv", "material.restraint,hood.radius_m\n0.5,0.5\n0.5,1e308\n", "design.csv, line 3"),
+    ("design.yaml", "runs:\n  - {material.restraint: 0.5}\n  - {hood.radius_m: 1e308}\n", "design.yaml: runs[1]"),
+])
+def test_a_bad_run_of_a_design_file_names_the_design_file(tmp_path, name, text, where):
+    """The value is the case's key, the run is the design file's: the message names both
+    (it said only "(line 3)" beside the case file's name)."""
+    d = tmp_path / name
+    d.write_text(text)
+    with pytest.raises(CaseError) as info:
+        plan_sweep(load_case(HOOD), design_from_file(d, load_case(HOOD)))
+    assert info.value.key == "hood.radius_m" and info.value.message.endswith(f"({tmp_path / where})")
