@@ -112,7 +112,7 @@ def test_bad_design_row_names_key_and_line(tmp_path):
     design = tmp_path / "d.csv"
     design.write_text("run,material.restraint\na,0.5\nb,1.4\n")
     line = one_line_error(run("sweep", HOOD, "--design", design, "--out", tmp_path / "s"))
-    assert "material.restraint" in line and "(line 3)" in line
+    assert "material.restraint" in line and f"({design}, line 3)" in line
 
 
 def test_sweep_usage_errors(tmp_path):
