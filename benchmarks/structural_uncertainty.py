@@ -171,18 +171,26 @@ def launch_differences(runs: dict[str, Path], case: str) -> pd.DataFrame:
 
 
 def setup_shares(launch: pd.DataFrame) -> dict:
-    """The set-up term: how far the launch moves under the non-seed variants beyond the seed
-    scatter (the definition of :func:`structural_shares`, one value for the whole throw)."""
+    """The set-up term: how far the launch moves under the set-up factors beyond the seed scatter,
+    one value for the whole throw.
+
+    Each factor (mesh, time step, insertion) is a choice the rig and the model make independently,
+    so their effects *add* in quadrature: ``share = sqrt(sum_f max(d_f^2 - 2 s^2, 0))`` with ``d_f``
+    the factor's RMS launch difference over the cases and ``s`` one run's seed scatter.  The per-bin
+    shares of :func:`structural_shares` average the factors instead (RMS over the variants: one
+    factor differing at a time); that value is kept as ``*_rms_over_factors`` for comparison.
+    """
     seeds = launch.variant.str.startswith("seed")
     out = {}
     for key in ("launch_speed_share", "launch_angle_deg"):
         seed = _rms(launch[seeds][key]) / math.sqrt(2) if seeds.any() else 0.0
+        seed = seed if np.isfinite(seed) else 0.0
+        factors = {v: _rms(g[key]) for v, g in launch[~seeds].groupby("variant")}
+        out[key] = math.sqrt(sum(max(d**2 - 2 * seed**2, 0.0) for d in factors.values()))
         raw = _rms(launch[~seeds][key])
-        out[key] = math.sqrt(max(raw**2 - 2 * (seed if np.isfinite(seed) else 0.0) ** 2, 0.0))
+        out[f"{key}_rms_over_factors"] = math.sqrt(max(raw**2 - 2 * seed**2, 0.0))
         out[f"{key}_seed_scatter"] = seed
-        out[f"{key}_rms_all_factors"] = raw
-        out[f"{key}_factors"] = {v: float(g[key].iloc[0]) if len(g) == 1 else _rms(g[key])
-                                 for v, g in launch[~seeds].groupby("variant")}
+        out[f"{key}_factors"] = factors
     out["runs"] = int(len(launch))
     return out
 
@@ -247,17 +255,15 @@ def correlated_split(bins: pd.DataFrame) -> dict:
 TERMS = ROOT / "chutecli" / "analysis" / "structural_terms.json"
 
 
-def write_terms(record: Path = DEFAULT_RECORD, terms: Path = TERMS) -> Path:
-    """The per-zone, per-class shares of ``structural.json`` and ``model_form.json``, for
-    :func:`chutecli.analysis.uncertainty.structural_sigma` and ``model_form_sigma``."""
+def terms_from(st: dict, mf: dict, source: str) -> dict:
+    """The compact layout the error model reads, from a ``structural.json`` and a
+    ``model_form.json`` record (the files or a held-out study's own)."""
     def compact(zones: dict) -> dict:
         return {z: {c: next(v[k] for k in ("share", "metres") if k in v) for c, v in cls.items()}
                 for z, cls in zones.items()}
 
-    st = json.loads((record / "structural.json").read_text())
-    mf = json.loads((record / "model_form.json").read_text())
-    data = {
-        "source": str(record.relative_to(ROOT)) if record.is_relative_to(ROOT) else str(record),
+    return {
+        "source": source,
         "written_by": "benchmarks/structural_uncertainty.py (write_terms)",
         "structural": {"command": st["command"], "definition": st["definition"], "classes": st["classes"],
                        "zones": compact(st["zones"]),
@@ -271,7 +277,15 @@ def write_terms(record: Path = DEFAULT_RECORD, terms: Path = TERMS) -> Path:
                                            "about their result's mean"},
         "units": "speed zones: share of the speed; trajectory_z_*: metres",
     }
-    terms.write_text(json.dumps(data, indent=2, allow_nan=True) + "\n")
+
+
+def write_terms(record: Path = DEFAULT_RECORD, terms: Path = TERMS) -> Path:
+    """The per-zone, per-class shares of ``structural.json`` and ``model_form.json``, for
+    :func:`chutecli.analysis.uncertainty.structural_sigma` and ``model_form_sigma``."""
+    st = json.loads((record / "structural.json").read_text())
+    mf = json.loads((record / "model_form.json").read_text())
+    source = str(record.relative_to(ROOT)) if record.is_relative_to(ROOT) else str(record)
+    terms.write_text(json.dumps(terms_from(st, mf, source), indent=2, allow_nan=True) + "\n")
     return terms
 
 
@@ -371,8 +385,9 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         "zones": shares,
         "setup": setup_shares(pd.concat(all_launch, ignore_index=True)),
         "setup_definition": "the free stream's mean launch (summary.json launch, over 0.05 m past the tangent point) "
-                            "of each variant against base: share = sqrt(max(RMS(non-seed)^2 - 2 * seed_scatter^2, 0)) "
-                            "for the speed share and the angle [deg]; one value for every station of a throw",
+                            "of each variant against base, speed share and angle [deg]: share = sqrt(sum over factors of "
+                            "max(RMS_f^2 - 2 * seed_scatter^2, 0)) (independent factors add); one value for every "
+                            "station of a throw",
         "wall_time_s": time.perf_counter() - t0,
     }
     (args.record / "structural.json").write_text(json.dumps(record, indent=2) + "\n")

@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import json
 import math
+from contextlib import contextmanager
 from functools import lru_cache
 from pathlib import Path
 
@@ -119,9 +120,29 @@ ENVELOPE_NEAR_M = 0.5
 
 
 @lru_cache(maxsize=1)
+def _recorded_terms() -> dict:
+    return json.loads(STRUCTURAL_TERMS.read_text())
+
+
+#: Terms a held-out study put in place of the recorded ones (:func:`terms_in_place`).
+_TERMS_IN_PLACE: list[dict] = []
+
+
 def structural_terms() -> dict:
     """The recorded structural and model-form shares (see the module docstring)."""
-    return json.loads(STRUCTURAL_TERMS.read_text())
+    return _TERMS_IN_PLACE[-1] if _TERMS_IN_PLACE else _recorded_terms()
+
+
+@contextmanager
+def terms_in_place(terms: dict):
+    """Diagnose with ``terms`` (the layout of ``structural_terms.json``) instead of the recorded
+    ones while the block runs: a held-out study judges nulls with terms measured without them
+    (``benchmarks/roberts_nulls.py``)."""
+    _TERMS_IN_PLACE.append(terms)
+    try:
+        yield terms
+    finally:
+        _TERMS_IN_PLACE.pop()
 
 
 def position_classes(zone: str, positions) -> np.ndarray:

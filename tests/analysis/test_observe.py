@@ -307,3 +307,35 @@ def test_a_recordings_method_from_the_case_else_its_header_else_the_default(tmp_
     (tmp_path / "bad.csv").write_text("# method: {kind: tracked_particles, count_per_bin: 0}\n" + table)
     with pytest.raises(CaseError, match=r"line 1 \(# method:\).*count_per_bin"):
         loaded({"zone": "hood", "file": "bad.csv"})
+
+
+def test_the_set_up_terms_launch_modes_describe_a_real_launch_change():
+    """The centre line's set-up term moves every station as one launch change does
+    (:func:`chutecli.analysis.diagnosis.launch_modes`).  On the recorded runs whose launch differs
+    from the baseline's by far more than a seed's (meta.json ``launch``: the dropped stream -0.7 %
+    and -0.45 deg, the slip -8 %), the modes times that change predict the centre line's mean shift
+    beyond x = 0.5 m (measured: -15.6 mm against -12.9 predicted, -103 against -89) to within a
+    quarter of it plus 5 mm (the reading's own scatter of such a mean, a few mm): the drop's
+    difference is a launch difference, not an offset the reading makes."""
+    from chutecli.analysis.diagnosis import launch_modes
+    from chutecli.spec.loader import load_case
+
+    method = default_method("grid_envelope")
+    meta = json.loads((OBSERVE_RUN / "meta.json").read_text())
+    case = load_case(ROOT / "cases" / "observe" / "smoke_trajectory_longfeed.yaml")
+    base_fp, radius = recorded_free_points("smoke_trajectory_longfeed")
+    base = OBSERVERS["grid_envelope"].observe_dem(method, base_fp, radius, np.random.default_rng(1), DRAWS)
+    b = meta["smoke_trajectory_longfeed"]["launch"]
+    for run in ("smoke_trajectory_droplong", "smoke_trajectory_longfeed_slip092"):
+        fp, r = recorded_free_points(run)
+        other = OBSERVERS["grid_envelope"].observe_dem(method, fp, r, np.random.default_rng(2), DRAWS)
+        x, value = other.profile("z_centre")
+        diff = value - base.at("z_centre", x)[0]
+        far = np.isfinite(diff) & (x > 0.5)
+        launch = meta[run]["launch"]
+        modes = launch_modes(case, x[far])
+        predicted = (modes["launch_speed"] * (launch["speed_mps"] / b["speed_mps"] - 1)
+                     + modes["launch_angle"] * (launch["angle_deg"] - b["angle_deg"]))
+        observed = diff[far].mean()
+        assert far.sum() >= 10
+        assert abs(observed - predicted.mean()) < 0.25 * abs(observed) + 0.005, (run, observed, predicted.mean())
