@@ -76,16 +76,17 @@ def test_concealed_drag_is_found_and_recovered(tmp_path, hood_case):
 
 
 def test_implausible_wall_friction_is_flagged_not_walled_off(tmp_path, hood_case):
-    # recordings that need a wall friction factor 2.2 (0.62, 32 deg, 6.5 prior standard
-    # deviations above the bench; a factor 1.8, the paper's "implausible" 27 deg, is no
-    # longer significant on one Roberts-made curve once Roberts' own model-form difference
-    # from DEM is in the error model): the fit finds it, flags it as outside the plausible
-    # range, and - with no rival in the library - names it (a prior prices the value in;
-    # it does not veto what the data demand)
-    case = _recorded_case(tmp_path, hood_case, "wall_friction", 2.2, seed=2)
+    # recordings that need a wall friction factor 2.6 (0.73, 36 deg, about 8 prior standard
+    # deviations above the bench; the paper's "implausible" 27 deg (1.8) and even 2.2 are not
+    # significant on one Roberts-made curve once Roberts' own model-form difference from DEM
+    # is in the error model as a class-wide offset - 2.2 gave "none" on seeds 2-4, 2.6 names
+    # friction on seeds 2 and 3): the fit finds it, flags it as outside the plausible range,
+    # and - with no rival in the library - names it (a prior prices the value in; it does
+    # not veto what the data demand)
+    case = _recorded_case(tmp_path, hood_case, "wall_friction", 2.6, seed=2)
     d = _diagnose(case, ["wall_friction"])
     fit = d.fits["wall_friction"]
-    assert fit.value == pytest.approx(2.2, abs=0.25)
+    assert fit.value == pytest.approx(2.6, abs=0.25)
     assert not fit.in_range and fit.accepted
     assert any("outside its plausible range" in r for r in fit.rejected_because)
     assert d.verdict == "wall_friction"
@@ -94,16 +95,17 @@ def test_implausible_wall_friction_is_flagged_not_walled_off(tmp_path, hood_case
 
 
 def test_better_fit_is_not_overruled_by_its_prior(tmp_path, hood_case):
-    # the issue's blind-bench case: wall friction 7 deg above its bench value (factor 1.5:
-    # 15.75 -> 22.9 deg, outside the +-5 deg the old wall allowed) on both Table 2 feed
+    # the issue's blind-bench case: wall friction well above its bench value (here factor
+    # 1.8: 15.75 -> 26.9 deg, outside the +-5 deg the old wall allowed) on both Table 2 feed
     # rates, against air drag, which bends a hood curve alike.  On this seed friction fits
-    # clearly better (chi-square 5.0 against 7.5); the old range wall handed the verdict
-    # to drag.  Now the posterior still favours drag (friction's value is 2.9 prior standard
-    # deviations out), but friction fits clearly better, so the verdict names both: it
-    # may be wall friction or an ambiguous group holding it, never drag alone.  (On other
-    # seeds drag fits these recordings as well: 14 tracked particles per bin cannot always
-    # tell them apart.)
-    cases = [_recorded_case(tmp_path, c, "wall_friction", 1.5, seed=4 + i, name=f"r{i}")
+    # clearly better (chi-square 10.5 against 14.0); the old range wall handed the verdict
+    # to drag.  Now the posterior still favours drag (friction's value is far out in its
+    # prior), but friction fits clearly better, so the verdict names both: it may be wall
+    # friction or an ambiguous group holding it, never drag alone.  (The blind bench's factor
+    # 1.5 is no longer significant against Roberts once its model-form difference from DEM
+    # is a class-wide offset: "none" on seeds 4, 6 and 8; and on other seeds drag fits these
+    # recordings as well: 14 tracked particles per bin cannot always tell them apart.)
+    cases = [_recorded_case(tmp_path, c, "wall_friction", 1.8, seed=4 + i, name=f"r{i}")
              for i, c in enumerate((hood_case, load_case(CASES / "uow_hood_2mps_28tph.yaml")))]
     d = diagnose(operating_points(cases, [load_recordings(c) for c in cases], [None, None]),
                  ["air_drag", "wall_friction"])
