@@ -19,9 +19,17 @@ scan is read for the envelope's centre line (``z_centre``) and width (``z_width`
 The seeds resample one DEM run per truth: they test the reading, while the truth runs' DEM
 realisation is one per set-up.
 
-Writes ``nulls.csv`` (one row per truth and seed: the centre line's chi-square over its
-stations, its scan p-value, mean residual; the same for the width; the verdict) and
-``nulls.md`` (the summary table, also printed).
+The error model's **set-up term** (one launch speed share and angle for every station of a
+centre line, measured by ``benchmarks/structural_uncertainty.py`` on the smoke *transfer* cases,
+never on these runs) is what separates a feed difference from a shift.  ``--setup`` judges the
+same readings three ways: ``recorded`` (the shipped term: independent factors added in
+quadrature), ``rms`` (the factors averaged, the per-bin terms' definition) and ``none`` (no
+set-up term, the error model before it); each gets its own table.
+
+Writes ``nulls.csv`` (one row per set-up term, truth and seed: the centre line's chi-square over
+its stations - with the set-up term's correlation - its scan p-value, mean residual; the same for
+the width; the verdict) and ``nulls.md`` (the summary tables with Wilson 95 % intervals, also
+printed).
 """
 
 from __future__ import annotations
@@ -49,14 +57,45 @@ TRUTHS = {
 }
 
 
+def _with_setup(terms: dict, key: str) -> dict:
+    """The recorded terms with the set-up term replaced by the structural record's ``key`` variant."""
+    record = ROOT / "cases" / "diagnose" / "results" / "structural" / "structural.json"
+    import json
+
+    setup = json.loads(record.read_text())["setup"]
+    return {**terms, "structural": {**terms["structural"], "setup": {
+        k: setup[f"{k}{key}"] for k in ("launch_speed_share", "launch_angle_deg")}}}
+
+
+#: How the centre line's set-up term is taken: name -> the terms to diagnose with.
+SETUP_TERMS = {
+    "recorded": lambda terms: terms,
+    "rms": lambda terms: _with_setup(terms, "_rms_over_factors"),
+    "none": lambda terms: {**terms, "structural": {k: v for k, v in terms["structural"].items() if k != "setup"}},
+}
+SETUP_LABELS = {
+    "recorded": lambda t: ("recorded (structural_terms.json: factors in quadrature, launch speed "
+                           f"{100 * t['structural']['setup']['launch_speed_share']:.2f} %, angle "
+                           f"{t['structural']['setup']['launch_angle_deg']:.2f} deg)"),
+    "rms": lambda t: ("factors averaged (RMS over the variants, the per-bin terms' definition: launch speed "
+                      f"{100 * _with_setup(t, '_rms_over_factors')['structural']['setup']['launch_speed_share']:.2f} %, angle "
+                      f"{_with_setup(t, '_rms_over_factors')['structural']['setup']['launch_angle_deg']:.2f} deg)"),
+    "none": lambda t: "none (the error model before the set-up term)",
+}
+
+
 def quantity_scan(d, quantity: str) -> dict:
-    """Chi-square, its p-value and the smallest scan-window p-value of one quantity of a diagnosis."""
+    """Chi-square (with the set-up term's correlation), its p-value and the smallest scan-window
+    p-value of one quantity of a diagnosis."""
+    from chutecli.analysis.diagnosis import chi_square
+
     obs = d.obs
     sel = (obs.quantity == quantity).to_numpy()
+    chi2 = chi_square(obs, d.base_prediction, sel)
     z = ((obs.observed - d.base_prediction) / obs.sigma).to_numpy()[sel]
     z = z[np.isfinite(z)]
     windows = [w for w in d.windows if w.quantity == quantity]
-    return {"stations": int(z.size), "chi2": float(np.sum(z**2)), "p_chi2": float(stats.chi2.sf(np.sum(z**2), z.size)),
+    return {"stations": int(z.size), "chi2": chi2, "p_chi2": float(stats.chi2.sf(chi2, z.size)),
             "mean_z": float(np.mean(z)) if z.size else float("nan"),
             "mean_residual_mm": float(1000 * np.mean((obs.observed - d.base_prediction).to_numpy()[sel])),
             "scan_p": min((w.p_value for w in windows), default=1.0)}
@@ -76,12 +115,17 @@ def main(argv=None) -> int:
     ap.add_argument("--seeds", type=int, default=5)
     ap.add_argument("--out", type=Path, default=ROOT / "cases" / "observe" / "results")
     ap.add_argument("--work", type=Path, default=ROOT / "out" / "observe" / "nulls")
+    ap.add_argument("--setup", nargs="+", default=["recorded", "rms", "none"], choices=list(SETUP_TERMS))
     args = ap.parse_args(argv)
+    from chutecli.analysis import uncertainty as unc
+    from benchmarks.diagnose_proof import wilson_interval
 
     base_case = load_case(ROOT / "cases" / "observe" / f"{BASELINE}.yaml")
     work = args.work
     baseline = read_dem_results(args.runs / BASELINE)
+    recorded = unc.structural_terms()
     rows = []
+    readings = []
     for truth, (what, expected) in TRUTHS.items():
         result = reduce_run(args.runs / truth, keep_samples=True)
         for seed in range(1, args.seeds + 1):
@@ -92,23 +136,42 @@ def main(argv=None) -> int:
             write_case(case, folder / "case.yaml", recordings_from=folder)
             loaded = load_case(folder / "case.yaml")
             assert files["trajectory"].is_file()
-            d = diagnose(operating_points([loaded], [load_recordings(loaded)], [baseline]))
-            row = {"truth": truth, "set_up": what, "expected": expected, "seed": seed, "verdict": d.verdict}
-            for q in ("z_centre", "z_width"):
-                row.update({f"{q}_{k}": v for k, v in quantity_scan(d, q).items()})
-            rows.append(row)
-            print(f"{truth} seed {seed}: centre scan p {row['z_centre_scan_p']:.3g} chi2 {row['z_centre_chi2']:.1f}/"
-                  f"{row['z_centre_stations']}, width scan p {row['z_width_scan_p']:.3g}; verdict {d.verdict}", flush=True)
+            readings.append((truth, what, expected, seed, loaded))
+    for setup in args.setup:
+        with unc.terms_in_place(SETUP_TERMS[setup](recorded)):
+            for truth, what, expected, seed, loaded in readings:
+                d = diagnose(operating_points([loaded], [load_recordings(loaded)], [baseline]))
+                row = {"setup_term": setup, "truth": truth, "set_up": what, "expected": expected, "seed": seed,
+                       "verdict": d.verdict}
+                for q in ("z_centre", "z_width"):
+                    row.update({f"{q}_{k}": v for k, v in quantity_scan(d, q).items()})
+                rows.append(row)
+                print(f"[{setup}] {truth} seed {seed}: centre scan p {row['z_centre_scan_p']:.3g} chi2 "
+                      f"{row['z_centre_chi2']:.1f}/{row['z_centre_stations']}, width scan p {row['z_width_scan_p']:.3g}; "
+                      f"verdict {d.verdict}", flush=True)
     frame = pd.DataFrame(rows)
     args.out.mkdir(parents=True, exist_ok=True)
     frame.to_csv(args.out / "nulls.csv", index=False, float_format="%.5g")
-    lines = ["| truth (set-up) | expected | seeds | centre line: mismatch (scan p < 0.05) | centre mean residual [mm] | "
-             "centre χ²/stations | width: mismatch | width mean residual [mm] |", "|---|---|---|---|---|---|---|---|"]
-    for truth, g in frame.groupby("truth", sort=False):
-        lines.append(f"| {truth} ({g.set_up.iloc[0]}) | {g.expected.iloc[0]} | {len(g)} | "
-                     f"{int((g.z_centre_scan_p < ALPHA).sum())} of {len(g)} | {g.z_centre_mean_residual_mm.mean():+.1f} | "
-                     f"{(g.z_centre_chi2 / g.z_centre_stations).mean():.2f} | {int((g.z_width_scan_p < ALPHA).sum())} of {len(g)} | "
-                     f"{g.z_width_mean_residual_mm.mean():+.1f} |")
+
+    def count(k: int, n: int) -> str:
+        lo, hi = wilson_interval(k, n)
+        return f"{k} of {n} ({100 * lo:.0f}-{100 * hi:.0f} %)"
+
+    lines = []
+    for setup, gs in frame.groupby("setup_term", sort=False):
+        lines += [f"**Set-up term: {SETUP_LABELS[setup](recorded)}**", "",
+                  "| truth (set-up) | expected | seeds | centre line: mismatch (scan p < 0.05; Wilson 95 %) | centre mean "
+                  "residual [mm] | centre χ²/stations | width: mismatch | width mean residual [mm] | verdicts |",
+                  "|---|---|---|---|---|---|---|---|---|"]
+        for truth, g in gs.groupby("truth", sort=False):
+            verdicts = ", ".join(f"{v} {n}" for v, n in g.verdict.value_counts().items())
+            lines.append(f"| {truth} ({g.set_up.iloc[0]}) | {g.expected.iloc[0]} | {len(g)} | "
+                         f"{count(int((g.z_centre_scan_p < ALPHA).sum()), len(g))} | {g.z_centre_mean_residual_mm.mean():+.1f} | "
+                         f"{(g.z_centre_chi2 / g.z_centre_stations).mean():.2f} | {int((g.z_width_scan_p < ALPHA).sum())} of {len(g)} | "
+                         f"{g.z_width_mean_residual_mm.mean():+.1f} | {verdicts} |")
+        nulls = gs[gs.expected == "null"]
+        lines += ["", f"Nulls fed differently, all together: centre-line mismatch in "
+                      f"{count(int((nulls.z_centre_scan_p < ALPHA).sum()), len(nulls))}.", ""]
     text = "\n".join(lines) + "\n"
     (args.out / "nulls.md").write_text(text)
     print(text)

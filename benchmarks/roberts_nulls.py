@@ -2,7 +2,7 @@
 there is none?  (issue 10: "with a Roberts baseline nulls give none or unexplained".)
 
     python benchmarks/roberts_nulls.py [--runs DIR ...] [--seeds 3] [--out out/roberts_nulls]
-                                       [--chute-root PATH] [--record DIR] [--in-sample]
+                                       [--chute-root PATH] [--record DIR] [--in-sample] [--proof DIR]
 
 Each null is ``chute synth CASE --dem-from RUN --seed K``: a DEM run *without* any effect,
 sampled the way the rig records, then ``chute diagnose <null>/case.yaml`` with no ``--dem`` (the
@@ -94,6 +94,9 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     ap.add_argument("--study", type=Path, default=ROOT / "cases" / "diagnose" / "results" / "structural",
                     help="the recorded structural study the held-out terms are measured from")
     ap.add_argument("--in-sample", action="store_true", help="judge with the recorded terms (every case's runs in them)")
+    ap.add_argument("--proof", type=Path, default=None,
+                    help="also diagnose the nulls a diagnose_proof run made (<PROOF>/<case>/null_s*/, their own DEM "
+                         "runs with perturbed decks) against Roberts")
     args = ap.parse_args(argv)
     in_process = args.chute_root == ROOT
     terms_by_case = {stem: (None if args.in_sample else held_out_terms(stem, args.study, args.structural))
@@ -126,6 +129,20 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
                 group = ";".join("+".join(g) for g in d.get("indistinguishable") or [])
                 rows.append({"case": stem, "dem_run": run, "seed": seed, "verdict": d["verdict"],
                              "explained": d.get("explained", ""), "group": group,
+                             "chi2_baseline": round(d["tests"]["chi2_baseline"], 2), "bins": d["tests"]["bins"],
+                             "scan_p": d["tests"]["scan_p_value"], "global_p": d["tests"]["global_p_value"],
+                             "windows": "; ".join(d.get("windows", []))})
+                print(rows[-1], flush=True)
+    if args.proof is not None and in_process:
+        for stem in CASES:
+            for null in sorted((args.proof / stem).glob("null_s*")):
+                if not ((null / "case.yaml").is_file() and (null / "truth.json").is_file()):
+                    continue
+                truth = json.loads((null / "truth.json").read_text())
+                d = diagnose_in_process(null, terms_by_case[stem])
+                group = ";".join("+".join(g) for g in d.get("indistinguishable") or [])
+                rows.append({"case": stem, "dem_run": f"proof:{null.name}", "seed": truth.get("seed"),
+                             "verdict": d["verdict"], "group": group,
                              "chi2_baseline": round(d["tests"]["chi2_baseline"], 2), "bins": d["tests"]["bins"],
                              "scan_p": d["tests"]["scan_p_value"], "global_p": d["tests"]["global_p_value"],
                              "windows": "; ".join(d.get("windows", []))})
