@@ -301,10 +301,10 @@ def _fit_on_emulator(d: Diagnosis, effect: str, em: Emulator, mask: np.ndarray, 
     hi = min(em.hi, fit.search_range[1])
     grid = np.linspace(lo, hi, PROFILE_POINTS)
     observed = obs.observed.to_numpy()
-    groups = correlated_groups(obs, sigma, f"{MODE_PREFIX}setup_")  # every prediction is DEM: no model-form offsets
+    setup_modes = correlated_groups(obs, sigma, f"{MODE_PREFIX}setup_")  # every prediction is DEM: no model-form offsets
 
     def chi2_of(pred, m=mask) -> float:  # per-bin sigmas plus the set-up term's correlated modes
-        return unc.correlated_chi_square((observed - pred) / sigma, groups, m)
+        return unc.correlated_chi_square((observed - pred) / sigma, setup_modes, m)
 
     chi2 = np.array([chi2_of(em(x)) for x in grid])
     k = int(np.argmin(chi2))

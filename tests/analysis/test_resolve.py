@@ -33,3 +33,30 @@ def test_emulator_is_exact_for_lines_and_parabolas_and_knows_its_range():
     x3 = np.array([0.0, 1.0, 2.0])
     q = Emulator(x3, np.array([[v * v - v + 2.0] for v in x3]))
     assert q.kind == "quadratic" and q(1.5)[0] == pytest.approx(1.5**2 - 1.5 + 2.0)
+
+
+def test_refit_on_an_emulator_recovers_the_value_its_responses_were_made_with():
+    """The refit of the resolve stage (held-out groups and all) on a line through two responses
+    made by the analytic surrogate (not DEM: this checks the refit, not DEM behaviour) of Table 2
+    with air drag concealed at strength 1: the fit returns the value the responses put in (to a
+    profile grid step), a lower chi-square than the baseline, and held-out RMSEs."""
+    from chutecli.analysis.diagnosis import Predictor, diagnose, operating_points
+    from chutecli.analysis.resolve import _fit_on_emulator, dem_sigma
+    from chutecli.spec.loader import load_case
+    from chutecli.spec.recordings import load_recordings
+    from tests.conftest import CASES
+
+    cases = [load_case(CASES / f) for f in ("uow_hood_2mps_5tph.yaml", "uow_hood_2mps_28tph.yaml")]
+    d = diagnose(operating_points(cases, [load_recordings(c) for c in cases], [None, None]), ["air_drag"])
+    predict = Predictor(d.ops, d.obs)
+    base, drag = predict({"air_drag": 0.0}), predict({"air_drag": 2.0})
+    em = Emulator(np.array([0.0, 2.0]), np.vstack([base, drag]))
+    truth = 0.5 * (base + drag)  # the emulator's own response at strength 1
+    obs = d.obs.assign(observed=truth)
+    d.obs = obs
+    mask = np.isfinite(base) & np.isfinite(drag)
+    fit = _fit_on_emulator(d, "air_drag", em, mask, base, dem_sigma(d))
+    step = (fit["range"][1] - fit["range"][0]) / 400
+    assert fit["value"] == pytest.approx(1.0, abs=step)
+    assert fit["chi2"] < fit["chi2_baseline"]
+    assert np.isfinite(fit["heldout_rmse_before"]) and fit["heldout_rmse_after"] < fit["heldout_rmse_before"]
