@@ -75,22 +75,21 @@ FAST = settings(derandomize=True, max_examples=300, deadline=None, suppress_heal
 SLOW = settings(FAST, max_examples=3000)
 
 
-@pytest.mark.parametrize("suffix", [".dump", ".bin"])
-def test_a_damaged_dump_is_read_whole_or_refused_in_one_line(tmp_path_factory, suffix):
-    @FAST
+def _examples(tmp_path_factory, suffix: str, how: settings) -> None:
+    @how
     @given(damaged(suffix))
     def check(data):
         read_or_refuse(tmp_path_factory, suffix, data)
 
     check()
+
+
+@pytest.mark.parametrize("suffix", [".dump", ".bin"])
+def test_a_damaged_dump_is_read_whole_or_refused_in_one_line(tmp_path_factory, suffix):
+    _examples(tmp_path_factory, suffix, FAST)
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("suffix", [".dump", ".bin"])
 def test_a_damaged_dump_is_read_whole_or_refused_in_one_line_long(tmp_path_factory, suffix):
-    @SLOW
-    @given(damaged(suffix))
-    def check(data):
-        read_or_refuse(tmp_path_factory, suffix, data)
-
-    check()
+    _examples(tmp_path_factory, suffix, SLOW)
