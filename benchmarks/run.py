@@ -6,7 +6,10 @@ Prints, on this machine:
 * the time of a Roberts hood-to-spoon analysis of the paper's hood case, best of 5;
 * the DEM figures of benchmarks/dem_bench.py;
 * the time of chute diagnose's analytic screening and of a full diagnosis with its DEM
-  confirmation (benchmarks/diagnose_bench.py).
+  confirmation (benchmarks/diagnose_bench.py);
+* the wall time of one default calibration of the rolling friction (3 seeds per value,
+  2 refinements, the confirming run; ``--jobs 2``), slump and hopper, on the recovery
+  study's cases (benchmarks/calibration_recovery.py).
 """
 
 from __future__ import annotations
@@ -97,6 +100,12 @@ def main() -> None:
     from benchmarks.diagnose_bench import main as diagnose_main
 
     diagnose_main()
+
+    print("\nchute calibrate, one default calibration of material.rolling_friction (--jobs 2; several minutes):")
+    from benchmarks.calibration_recovery import one_calibration
+
+    for test in ("slump", "hopper"):
+        print(f"  {test:6s} {one_calibration(test, jobs=2):8.1f} s wall (cases/calibration/recovery_{test}.yaml)")
 
 
 if __name__ == "__main__":

@@ -22,6 +22,18 @@ resolution of both measures) of their final values (the median of the last three
 dumps).  When the last dumps still differ by more than that, the heap was not at rest
 when the run ended and the time is flagged as a lower bound.
 
+**Heap profile and angle of repose** (the paper's side photographs).  The heap seen
+from the side, looking along y: in columns :data:`PROFILE_COLUMN_DIAMETERS` of a particle
+diameter wide across x, the top of the silhouette of the heap's particles (at rest,
+inside its edge; each sphere
+seen as a disc: its top above a column is z + √(r² - (x - x_i)²)).  These edge points
+(``heap_profile.csv``: ``x_m`` from the axis, ``z_m`` above the belt) are what edge
+detection on a side image gives.  The angle of repose is the slope of a straight line
+fitted by least squares to the flank points of both sides, z against |x|, between
+:data:`FLANK_LOW` and :data:`FLANK_HIGH` of the heap's height (the rounded top and the
+toe, where strays lie, left out); its uncertainty is the fit's standard error.  The
+same function measures a rig's edge points (``chute calibrate --profile``).
+
 **Discharge time** (hopper).  From the gate's opening until
 :data:`DISCHARGED_SHARE` of the fill has left the hopper (mass above the outlet,
 interpolated between dumps): the last few particles, which a camera sees trickle
@@ -56,9 +68,17 @@ MIN_HEAP_SHARE = 0.5
 #: surface avalanches run at a few tenths of a metre per second.
 IN_FLIGHT_MPS = 0.5
 
+#: Width of a column of the side profile, in particle diameters (half a diameter
+#: resolves a flank of single spheres).
+PROFILE_COLUMN_DIAMETERS = 0.5
+#: The flank of the heap, as shares of its height, where the angle of repose is fitted.
+FLANK_LOW, FLANK_HIGH = 0.2, 0.8
+#: Fewest flank points for an angle of repose.
+MIN_FLANK_POINTS = 4
+
 QUANTITIES = {
-    "slump": ("heap_diameter_m", "heap_height_m", "heap_time_s"),
-    "hopper": ("heap_diameter_m", "heap_height_m", "heap_time_s", "discharge_time_s"),
+    "slump": ("heap_diameter_m", "heap_height_m", "heap_time_s", "angle_of_repose_deg"),
+    "hopper": ("heap_diameter_m", "heap_height_m", "heap_time_s", "angle_of_repose_deg", "discharge_time_s"),
 }
 
 
@@ -163,6 +183,76 @@ def heap_state(x: np.ndarray, y: np.ndarray, z: np.ndarray, radius: np.ndarray, 
     return HeapState(time_s, 2 * edge, height, float(ms[inside].sum()), float(mass.sum()), int(x.size))
 
 
+def side_profile(x: np.ndarray, z: np.ndarray, radius: np.ndarray, *, centre_x_m: float = 0.0,
+                 surface_z_m: float = 0.0, column_m: float) -> pd.DataFrame:
+    """Edge points of the heap's silhouette seen from the side (looking along y).
+
+    Parameters
+    ----------
+    x, z : particle centres [m]; radius : their radii [m] (the particles at rest)
+    centre_x_m : the heap's axis [m]; surface_z_m : the belt's level [m]
+    column_m : width of a profile column [m], > 0
+
+    Returns
+    -------
+    DataFrame ``x_m`` (column centre from the axis [m]), ``z_m`` (top of the silhouette
+    above the belt [m]), one row per column that a particle covers, in x order.
+    """
+    if not column_m > 0:
+        raise ValueError(f"column_m must be > 0, got {column_m!r}")
+    x = np.asarray(x, dtype=float) - centre_x_m
+    z = np.asarray(z, dtype=float) - surface_z_m
+    r = np.broadcast_to(np.asarray(radius, dtype=float), x.shape)
+    if x.size == 0:
+        return pd.DataFrame({"x_m": [], "z_m": []})
+    lo = math.floor(float(np.min(x - r)) / column_m)
+    hi = math.ceil(float(np.max(x + r)) / column_m)
+    centres = (np.arange(lo, hi) + 0.5) * column_m
+    # every sphere against every column: (columns, particles); heaps are thousands of spheres
+    dx = centres[:, None] - x[None, :]
+    cover = r[None, :] ** 2 - dx**2
+    top = np.where(cover >= 0, z[None, :] + np.sqrt(np.clip(cover, 0, None)), -np.inf).max(axis=1)
+    seen = np.isfinite(top)
+    return pd.DataFrame({"x_m": centres[seen], "z_m": top[seen]})
+
+
+def angle_of_repose(x_m: np.ndarray, z_m: np.ndarray, *, low: float = FLANK_LOW,
+                    high: float = FLANK_HIGH) -> tuple[float, float]:
+    """Angle of repose [deg] and its standard error [deg] from a heap's side edge points.
+
+    Parameters
+    ----------
+    x_m : horizontal position of each edge point from the heap's axis [m] (both sides)
+    z_m : its height above the belt [m]
+    low, high : the flank, as shares of the highest point, 0 <= low < high <= 1
+
+    Returns
+    -------
+    (angle, standard error): the least-squares line z = a - b |x| through the flank
+    points, angle = atan(b); (nan, nan) with fewer than :data:`MIN_FLANK_POINTS` points
+    or a flank that does not fall outwards.
+    """
+    if not 0 <= low < high <= 1:
+        raise ValueError(f"expected 0 <= low < high <= 1, got {low!r}, {high!r}")
+    x = np.abs(np.asarray(x_m, dtype=float))
+    z = np.asarray(z_m, dtype=float)
+    if z.size == 0:
+        return math.nan, math.nan
+    top = float(np.max(z))
+    flank = (z >= low * top) & (z <= high * top)
+    if int(flank.sum()) < MIN_FLANK_POINTS or np.ptp(x[flank]) == 0:
+        return math.nan, math.nan
+    xf, zf = x[flank], z[flank]
+    (slope, _), cov = np.polyfit(xf, zf, 1, cov="unscaled")
+    residual = zf - np.polyval([slope, _], xf)
+    dof = xf.size - 2
+    s2 = float(residual @ residual) / dof if dof > 0 else 0.0
+    if not slope < 0:
+        return math.nan, math.nan
+    b, sb = -float(slope), math.sqrt(max(0.0, s2 * float(cov[0, 0])))
+    return math.degrees(math.atan(b)), math.degrees(sb / (1 + b**2))
+
+
 def formation_time(times_s: np.ndarray, diameters_m: np.ndarray, heights_m: np.ndarray, start_s: float,
                    tolerance_m: float, final_frames: int = FINAL_FRAMES) -> tuple[float, bool]:
     """Time from ``start_s`` until the heap stops changing [s], and whether it did.
@@ -230,9 +320,10 @@ class BenchMeasurement:
     flags: list[str] = field(default_factory=list)
     series: Optional[pd.DataFrame] = None
     wall_time_s: Optional[float] = None  # the engine's, from the run manifest
+    profile: Optional[pd.DataFrame] = None  # side-image edge points of the final heap (x_m, z_m)
 
     def as_dict(self) -> dict:
-        out = {k: v for k, v in asdict(self).items() if k != "series"}
+        out = {k: v for k, v in asdict(self).items() if k not in ("series", "profile")}
         return out
 
 
@@ -257,6 +348,7 @@ def measure_run(directory: str | Path) -> BenchMeasurement:
     if not files:
         raise EngineError(f"{directory}: no dumps to measure")
     rows = []
+    profiles: list[pd.DataFrame] = []  # the side profile of the last frames
     fill_mass = math.nan
     for path in files:
         for frame in iter_frames(path):
@@ -267,6 +359,14 @@ def measure_run(directory: str | Path) -> BenchMeasurement:
             speed = np.sqrt(frame["vx"] ** 2 + frame["vy"] ** 2 + frame["vz"] ** 2)
             state = heap_state(x, y, z, r, m, time_s=t, centre_xy_m=cxy, surface_z_m=manifest.surface_z_m,
                                bin_m=d, below_z_m=outlet, speed_mps=speed)
+            # the heap's own particles: at rest, below the outlet, inside its edge (strays
+            # lying on the belt beyond it are no flank)
+            at_rest_now = (speed <= IN_FLIGHT_MPS) & (np.hypot(x - cxy[0], y - cxy[1]) <= state.diameter_m / 2)
+            if outlet is not None:
+                at_rest_now &= z < outlet
+            profiles = [*profiles[-(FINAL_FRAMES - 1):], side_profile(
+                x[at_rest_now], z[at_rest_now], r[at_rest_now], centre_x_m=cxy[0],
+                surface_z_m=manifest.surface_z_m, column_m=PROFILE_COLUMN_DIAMETERS * d)]
             row = {"time_s": t, "diameter_m": state.diameter_m, "height_m": state.height_m,
                    "mass_in_heap_kg": state.mass_in_heap_kg, "mass_total_kg": state.mass_total_kg,
                    "n_particles": state.n_particles}
@@ -287,7 +387,11 @@ def measure_run(directory: str | Path) -> BenchMeasurement:
         "heap_height_m": float(last["height_m"].median()),
         "heap_time_s": tform,
     }
+    angles = [angle_of_repose(p["x_m"].to_numpy(), p["z_m"].to_numpy())[0] for p in profiles]
+    q["angle_of_repose_deg"] = float(np.median(angles)) if all(math.isfinite(a) for a in angles) else math.nan
     flags = []
+    if not math.isfinite(q["angle_of_repose_deg"]):
+        flags.append("no angle of repose: the side profile has too few flank points")
     if not at_rest:
         flags.append(f"heap still changing at the end of the run: heap_time_s = {tform:.3g} s is a lower bound")
     if test == "hopper":
@@ -308,7 +412,7 @@ def measure_run(directory: str | Path) -> BenchMeasurement:
                         "spread out as single rolling particles; the heap's diameter, height and time describe no heap "
                         "and should not be interpolated (bracket where a heap forms)")
     return BenchMeasurement(test, str(directory), q, fill_mass, target, final, at_rest, lost, flags, series,
-                            manifest.wall_time_s)
+                            manifest.wall_time_s, profile=profiles[-1])
 
 
 def write_measurement(result: BenchMeasurement, directory: Optional[Path] = None) -> list[Path]:
@@ -322,4 +426,6 @@ def write_measurement(result: BenchMeasurement, directory: Optional[Path] = None
     files = [write_json(directory / "bench.json", stored, stamp=False)]
     if result.series is not None:
         files.append(write_csv(directory / "heap_series.csv", result.series))
+    if result.profile is not None:
+        files.append(write_csv(directory / "heap_profile.csv", result.profile))
     return files

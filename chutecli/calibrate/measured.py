@@ -149,14 +149,89 @@ def load_measured(path: str | Path, test: str) -> MeasuredSet:
     raise CaseError(str(path), "", "expected a .csv or .yaml measured file")
 
 
+#: The smallest uncertainty given to an angle of repose from edge points [deg]: the fit's
+#: standard error of a clean, symmetric profile can be far below what the heap's own
+#: irregularity allows (stated, not measured).
+PROFILE_ANGLE_FLOOR_DEG = 0.5
+PROFILE_COLUMNS = ("x_m", "z_m")
+
+
+def load_profile(path: str | Path) -> tuple[float, float, int]:
+    """A heap's side-image edge points (CSV ``x_m,z_m``: from the heap's axis, above the
+    belt [m]; ``#`` comments) as an angle of repose [deg], its uncertainty [deg] and the
+    number of points.
+
+    The angle is :func:`chutecli.calibrate.measure.angle_of_repose` of the points - the
+    same fit chute makes on its own runs' profiles; the uncertainty its standard error,
+    at least :data:`PROFILE_ANGLE_FLOOR_DEG`.  A bad file is a CaseError naming it and
+    the line.
+    """
+    from chutecli.calibrate.measure import angle_of_repose
+
+    path = Path(path)
+    source = str(path)
+    if path.suffix.lower() != ".csv":
+        raise CaseError(source, "", "expected a .csv file of side-image edge points (x_m,z_m)")
+    lines = data_lines(read_text(path))
+    if not lines:
+        raise CaseError(source, "", "no header line (expected x_m,z_m)")
+    header_no, header = lines[0]
+    if [c.strip() for c in header.split(",")] != list(PROFILE_COLUMNS):
+        raise CaseError(source, f"line {header_no}", f"expected the header x_m,z_m, got {header.strip()!r}")
+    xs, zs = [], []
+    for no, line in lines[1:]:
+        cells = [c.strip() for c in line.split(",")]
+        if len(cells) != 2:
+            raise CaseError(source, f"line {no}", f"expected 2 cells (x_m,z_m), got {len(cells)}")
+        try:
+            x, z = float(cells[0]), float(cells[1])
+        except ValueError:
+            raise CaseError(source, f"line {no}", f"expected two numbers, got {line.strip()!r}") from None
+        if not (math.isfinite(x) and math.isfinite(z)) or z < 0:
+            raise CaseError(source, f"line {no}", f"expected finite x_m and z_m >= 0, got {line.strip()!r}")
+        xs.append(x)
+        zs.append(z)
+    angle, error = angle_of_repose(xs, zs)
+    if not math.isfinite(angle):
+        raise CaseError(source, "", f"{len(xs)} edge points give no angle of repose (too few points on the flank, "
+                                    "or a flank that does not fall outwards)")
+    return angle, max(error, PROFILE_ANGLE_FLOOR_DEG), len(xs)
+
+
+def with_profile(measured: MeasuredSet, path: str | Path) -> MeasuredSet:
+    """``measured`` with the angle of repose of the side-image edge points in ``path``."""
+    if "angle_of_repose_deg" in measured.items:
+        raise CaseError(str(path), "", f"angle_of_repose_deg is given in {measured.source} already")
+    angle, error, n = load_profile(path)
+    items = {**measured.items, "angle_of_repose_deg": Measured("angle_of_repose_deg", angle, error)}
+    notes = {**measured.notes, "profile": f"{path}: {n} edge points, angle of repose {angle:.3g} ± {error:.2g} deg"}
+    return MeasuredSet(measured.source, items, notes)
+
+
+def write_profile_csv(result, path: str | Path, *, command: str = "") -> Path:
+    """A bench run's side profile (``heap_profile.csv``'s points) as the edge-point file
+    ``chute calibrate --profile`` reads, headed as a simulation."""
+    from chutecli.io import write_text
+
+    lines = [
+        "# SIMULATED side-image edge points, not a photograph: the heap of the DEM run in",
+        f"# {result.directory}" + (f" ({command})" if command else ""),
+        "# x_m from the heap's axis, z_m above the belt: the top of the silhouette seen along y",
+        ",".join(PROFILE_COLUMNS),
+    ]
+    lines += [f"{x:.6g},{z:.6g}" for x, z in zip(result.profile["x_m"], result.profile["z_m"])]
+    return write_text(Path(path), "\n".join(lines) + "\n")
+
+
 #: Uncertainties written with a simulated "measurement" (``chute bench --measured-out``):
 #: what a rig with a side camera resolves, stated, not measured - a heap's edge to
 #: about one pellet, its top to about half of one, a time to about two video frames at
 #: 25 fps.
-DEFAULT_UNCERTAINTY = {"heap_diameter_m": 0.005, "heap_height_m": 0.0025, "heap_time_s": 0.08, "discharge_time_s": 0.08}
+DEFAULT_UNCERTAINTY = {"heap_diameter_m": 0.005, "heap_height_m": 0.0025, "heap_time_s": 0.08, "discharge_time_s": 0.08,
+                       "angle_of_repose_deg": 1.0}
 
 
-def write_measured_csv(result, path: str | Path, *, command: str = "") -> Path:
+def write_measured_csv(result, path: str | Path, *, command: str = "", leave_out: tuple[str, ...] = ()) -> Path:
     """Write a bench run's measured quantities as a measured file ``chute calibrate`` reads.
 
     The header says it is a simulation, with the run and the command that made it; the
@@ -170,7 +245,7 @@ def write_measured_csv(result, path: str | Path, *, command: str = "") -> Path:
         "quantity,value,uncertainty",
     ]
     for q, v in result.quantities.items():
-        if v is not None and math.isfinite(v):
+        if q not in leave_out and v is not None and math.isfinite(v):
             lines.append(f"{q},{v:.6g},{DEFAULT_UNCERTAINTY[q]:g}")
     from chutecli.io import write_text
 

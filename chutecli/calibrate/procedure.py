@@ -15,6 +15,17 @@
    8.5 % for the slump, 5.2 % for the hopper).
 5. Write the calibrated case next to the results; the input case is never touched.
 
+Beyond the paper (issue 14): each bracketing value is run with several seeds
+(:func:`replicate_seed`), so the run-to-run spread of every quantity is measured and
+enters its uncertainty; the bracket is refined where the answer lies (the midpoint of
+the segment holding the current estimate, or of the steepest segment while nothing
+determines it) after an identifiability check on the runs so far
+(:func:`resolvable_change`): refining stops once a segment is narrower than the
+smallest parameter change the quantities can resolve there, and nothing more is run
+when no quantity can tell the bracket's values apart.  With more than two values the
+response is the straight line between the replicate means of neighbouring values
+(``local``).
+
 The maths (:func:`fit_response`, :func:`solve_parameter`, :func:`combine_estimates`)
 are pure functions; :func:`calibrate` runs the engine.
 """
@@ -40,17 +51,29 @@ from chutecli.errors import CaseError, ChuteError, OutputExistsError, RunError
 from chutecli.spec.model import FRICTION_RANGE, Case
 from chutecli.spec.overrides import with_overrides, write_case
 
-FitKind = Literal["auto", "linear", "quadratic"]
+FitKind = Literal["auto", "linear", "quadratic", "local"]
 
 #: Parameters a calibration may vary, with their valid range.
 PARAMETERS = {
+    "material.rolling_friction": (0.0, 1.0),
     "material.restraint": (0.0, 1.0),
     "material.particle_friction": FRICTION_RANGE,
     "material.restitution": (1e-6, 1.0),
 }
+#: What ``chute calibrate`` varies unless told otherwise: the engine's rolling coefficient.
+DEFAULT_PARAMETER = "material.rolling_friction"
 _WALL = re.compile(r"^liners\.([^.]+)\.wall_friction$")
-#: Bracketing values used when none are given, per parameter.
-DEFAULT_VALUES = {"material.restraint": (0.0, 1.0)}
+#: Bracketing values used when none are given, per parameter.  Rolling friction: 0 (free
+#: rolling) to 0.5 (well past the sliding friction of plastics on plastics, where spheres
+#: hardly roll); the refinement adds midpoints where the answer lies.
+DEFAULT_VALUES = {"material.restraint": (0.0, 1.0), "material.rolling_friction": (0.0, 0.25, 0.5)}
+#: Replicate i runs with the case's dem.seed + i x this (a prime: the streams of LIGGGHTS'
+#: generator from seeds this far apart are unrelated).
+SEED_STRIDE = 1_000_003
+#: The seeds LIGGGHTS takes (dem.seed's bounds in the case model).
+_SEED_LO, _SEED_HI = 10_001, 2**31 - 1001
+#: Two-sided confidence of the stated interval.
+CONFIDENCE = 0.95
 #: Decimals of the calibrated value written to the case (far below any uncertainty).
 DECIMALS = 3
 
@@ -114,6 +137,55 @@ class Fit:
         return float(np.max(q) - np.min(q))
 
 
+@dataclass(frozen=True)
+class LocalFit:
+    """A response q(p) as straight lines between neighbouring simulated points (sorted by p)."""
+
+    parameters: tuple[float, ...]
+    values: tuple[float, ...]
+    kind: str = "local"
+
+    @property
+    def coefficients(self) -> tuple[float, ...]:  # no polynomial: the points are the fit
+        return ()
+
+    def __call__(self, p):
+        return np.interp(p, self.parameters, self.values)
+
+    def _segment(self, p: float) -> int:
+        i = int(np.searchsorted(self.parameters, p, side="right")) - 1
+        return min(max(i, 0), len(self.parameters) - 2)
+
+    def slope(self, p: float) -> float:
+        """dq/dp of the segment holding ``p`` (the end segments beyond the bracket)."""
+        i = self._segment(p)
+        (p0, p1), (q0, q1) = self.parameters[i:i + 2], self.values[i:i + 2]
+        return (q1 - q0) / (p1 - p0)
+
+    @property
+    def bracket(self) -> tuple[float, float]:
+        return self.parameters[0], self.parameters[-1]
+
+    @property
+    def residual_rms(self) -> float:
+        return 0.0
+
+    def change_over_bracket(self) -> float:
+        return float(np.ptp(self.values))
+
+    def crossings(self, target: float) -> list[float]:
+        """Every parameter inside the bracket where the lines reach ``target``."""
+        out: list[float] = []
+        p, q = np.asarray(self.parameters), np.asarray(self.values)
+        for i in range(p.size - 1):
+            lo, hi = sorted((q[i], q[i + 1]))
+            if lo <= target <= hi and q[i + 1] != q[i]:
+                x = float(p[i] + (target - q[i]) / (q[i + 1] - q[i]) * (p[i + 1] - p[i]))
+                if not out or abs(x - out[-1]) > 1e-12:
+                    out.append(x)
+        return out
+
+
 def fit_response(parameters: Sequence[float], values: Sequence[float], kind: FitKind = "auto") -> Fit:
     """The response of a measured quantity to the parameter, from the bracketing runs.
 
@@ -122,8 +194,10 @@ def fit_response(parameters: Sequence[float], values: Sequence[float], kind: Fit
     parameters : the bracketing parameter values (at least 2, distinct)
     values : the simulated quantity at each [its unit]
     kind : ``auto`` (2 runs: the straight line through them, the paper's
-        interpolation; 3: a least-squares line; 4 or more: a least-squares parabola),
-        ``linear`` or ``quadratic`` (3 runs or more)
+        interpolation; 3 or more: ``local``), ``local`` (straight lines between
+        neighbouring values: the response where it is steep and where it is flat, as
+        an adaptive bracket samples it), ``linear`` or ``quadratic`` (least squares, 3
+        runs or more)
     """
     p = np.asarray(parameters, dtype=float)
     q = np.asarray(values, dtype=float)
@@ -136,9 +210,12 @@ def fit_response(parameters: Sequence[float], values: Sequence[float], kind: Fit
     if not (np.all(np.isfinite(p)) and np.all(np.isfinite(q))):
         raise ValueError("parameters and values must be finite")
     if kind == "auto":
-        kind = "interpolation" if p.size == 2 else ("linear" if p.size == 3 else "quadratic")
-    elif kind == "linear" and p.size == 2:
+        kind = "interpolation" if p.size == 2 else "local"
+    elif kind in ("linear", "local") and p.size == 2:
         kind = "interpolation"
+    if kind == "local":
+        order = np.argsort(p)
+        return LocalFit(tuple(float(v) for v in p[order]), tuple(float(v) for v in q[order]))
     if kind == "quadratic" and p.size < 3:
         raise ValueError("a quadratic fit needs at least three runs")
     degree = 2 if kind == "quadratic" else 1
@@ -156,6 +233,21 @@ def solve_parameter(fit: Fit, target: float) -> tuple[Optional[float], bool]:
     reaches the target.
     """
     lo, hi = fit.bracket
+    if isinstance(fit, LocalFit):
+        inside = fit.crossings(target)
+        if inside:  # several: the quantity is ambiguous there (analyse_quantity says so)
+            return inside[0], True
+        # Not reached inside the bracket.  Beyond an end whose response runs towards the
+        # target: that end segment, extended (flagged).  Beyond an extreme inside the
+        # bracket (a response that peaks): no value gives it.
+        nearest = int(np.argmin(np.abs(np.asarray(fit.values) - target)))
+        for end, at_end in ((lo, nearest == 0), (hi, nearest == len(fit.values) - 1)):
+            slope = fit.slope(end)
+            if at_end and slope != 0:
+                p = float(end + (target - fit(end)) / slope)
+                if (p < lo) if end == lo else (p > hi):
+                    return p, False
+        return None, False
     c = np.asarray(fit.coefficients, dtype=float)
     # a term that changes q by less than rounding over the bracket is no term (least
     # squares through equal values leaves a slope of 1e-16, not 0)
@@ -201,6 +293,57 @@ def combine_estimates(estimates: Sequence[float], sigmas: Sequence[float]) -> tu
     return float(np.sum(w * p) / np.sum(w)), float(1.0 / math.sqrt(np.sum(w)))
 
 
+def combine_correlated(estimates: Sequence[float], sigmas: Sequence[float],
+                       covariance: np.ndarray) -> tuple[float, float]:
+    """Inverse-variance weighted mean of estimates that share errors, and its standard uncertainty.
+
+    The weights are those of :func:`combine_estimates`; the uncertainty is that of the
+    weighted mean under the estimates' full ``covariance`` (the quantities of one bench
+    run share its randomness: a heap that spread wider is lower),
+
+    .. math:: w_i = \\sigma_i^{-2} / \\textstyle\\sum_j \\sigma_j^{-2}, \\quad
+        \\sigma_{\\hat p}^2 = w^T C\\, w
+
+    which is the independent case's :math:`(\\sum \\sigma_i^{-2})^{-1}` when C is diagonal.
+    """
+    p, _ = combine_estimates(estimates, sigmas)
+    s = np.asarray(sigmas, dtype=float)
+    c = np.asarray(covariance, dtype=float)
+    if c.shape != (s.size, s.size):
+        raise ValueError("covariance must be n x n for n estimates")
+    w = (1.0 / s**2) / np.sum(1.0 / s**2)
+    return p, float(math.sqrt(max(float(w @ c @ w), 0.0)))
+
+
+def replicate_means(parameters: Sequence[float], values: Sequence[Optional[float]]) -> tuple[
+        list[float], list[float], list[int], float, int]:
+    """Group runs by parameter value: the values, their means, counts, and the pooled
+    run-to-run standard deviation with its degrees of freedom.
+
+    Runs without the quantity (None, NaN) are left out.  The pooled deviation is
+    √(Σ (q - mean)² / Σ (n - 1)) over the values run more than once (0 and 0 dof when none is).
+    """
+    groups: dict[float, list[float]] = {}
+    for p, v in zip(parameters, values):
+        if v is not None and math.isfinite(v):
+            groups.setdefault(float(p), []).append(float(v))
+    ps = sorted(groups)
+    means = [float(np.mean(groups[p])) for p in ps]
+    counts = [len(groups[p]) for p in ps]
+    ss = sum(float(np.sum((np.asarray(groups[p]) - m) ** 2)) for p, m in zip(ps, means))
+    dof = sum(n - 1 for n in counts)
+    return ps, means, counts, (math.sqrt(ss / dof) if dof else 0.0), dof
+
+
+def coverage_factor(dof: int, confidence: float = CONFIDENCE) -> float:
+    """Student's t for a two-sided ``confidence`` interval with ``dof`` degrees of freedom
+    of the run-to-run spread (the normal 1.96 when no replicate measured it)."""
+    from scipy.stats import norm, t
+
+    q = 0.5 + confidence / 2
+    return float(t.ppf(q, dof)) if dof >= 1 else float(norm.ppf(q))
+
+
 @dataclass
 class QuantityResult:
     """One measured quantity through the calibration."""
@@ -218,6 +361,11 @@ class QuantityResult:
     determinable: bool = False
     parameter_uncertainty: Optional[float] = None
     note: str = ""
+    run_spread: float = 0.0  # pooled run-to-run standard deviation of the quantity [its unit]
+    spread_dof: int = 0
+    n_runs: int = 0  # replicates per value (the smallest)
+    total_uncertainty: Optional[float] = None  # measurement and run spread together [its unit]
+    ambiguous: list[float] = field(default_factory=list)  # every crossing, when there are several
 
     def as_dict(self) -> dict:
         return {
@@ -234,35 +382,95 @@ class QuantityResult:
             "determinable": self.determinable,
             "parameter_uncertainty": self.parameter_uncertainty,
             "note": self.note,
+            "run_spread": self.run_spread,
+            "run_spread_dof": self.spread_dof,
+            "replicates_per_value": self.n_runs,
+            "total_uncertainty": self.total_uncertainty,
+            "crossings": self.ambiguous,
         }
 
 
 def analyse_quantity(quantity: str, measured: float, uncertainty: float, parameters: Sequence[float],
                      simulated: Sequence[float], kind: FitKind = "auto") -> QuantityResult:
-    """Fit, solve and judge one quantity (see the module docstring)."""
+    """Fit, solve and judge one quantity (see the module docstring).
+
+    ``parameters`` may repeat a value (replicates with other seeds): the response is
+    fitted to the mean at each value, and the pooled run-to-run spread s enters the
+    quantity's uncertainty as σ² = u² + s² (1 + 1/n) - the measured heap is one heap, as
+    each simulated one is, and the mean of n is known to s/√n.
+    """
     res = QuantityResult(quantity, measured, uncertainty, [float(p) for p in parameters],
                          [math.nan if v is None else float(v) for v in simulated])
-    ok = [(p, v) for p, v in zip(parameters, simulated) if v is not None and math.isfinite(v)]
-    if len(ok) < 2:
+    ps, means, counts, spread, dof = replicate_means(parameters, simulated)
+    res.run_spread, res.spread_dof, res.n_runs = spread, dof, (min(counts) if counts else 0)
+    if len(ps) < 2:
         res.note = "fewer than two runs measured this quantity"
         return res
-    res.fit = fit_response([p for p, _ in ok], [v for _, v in ok], kind)
+    res.fit = fit_response(ps, means, kind)
     res.change_over_bracket = res.fit.change_over_bracket()
     res.parameter, res.inside_bracket = solve_parameter(res.fit, measured)
+    if isinstance(res.fit, LocalFit):
+        crossings = res.fit.crossings(measured)
+        if len(crossings) > 1:
+            res.ambiguous = crossings
     lo, hi = res.fit.bracket
     at = res.parameter if res.parameter is not None else 0.5 * (lo + hi)
     res.sensitivity = res.fit.slope(min(max(at, lo), hi))
-    res.determinable = res.change_over_bracket >= uncertainty and res.sensitivity != 0
+    res.total_uncertainty = math.sqrt(uncertainty**2 + spread**2 * (1 + 1 / max(1, res.n_runs)))
+    res.determinable = res.change_over_bracket >= res.total_uncertainty and res.sensitivity != 0
     if not res.determinable:
+        what = "its measurement uncertainty" if spread == 0 else "its measurement uncertainty and run-to-run spread"
         res.note = (f"this test cannot determine it: {quantity} changes by {res.change_over_bracket:.3g} over the bracket, "
-                    f"less than its measurement uncertainty {uncertainty:.3g}")
+                    f"less than {what} {res.total_uncertainty:.3g}")
         return res
-    res.parameter_uncertainty = uncertainty / abs(res.sensitivity)
+    if res.ambiguous:
+        res.determinable = False
+        res.note = ("this test cannot determine it uniquely: the measured value is reached at "
+                    + ", ".join(f"{c:.3g}" for c in res.ambiguous))
+        return res
+    res.parameter_uncertainty = res.total_uncertainty / abs(res.sensitivity)
     if res.parameter is None:
         res.note = "the fitted response never reaches the measured value"
     elif not res.inside_bracket:
         res.note = f"the measured value lies outside the simulated range: extrapolated to {res.parameter:.3g}"
     return res
+
+
+def resolvable_change(quantities: Sequence[QuantityResult], confidence: float = CONFIDENCE) -> list[dict]:
+    """The identifiability check: per segment between neighbouring bracket values, the
+    smallest change of the parameter the quantities resolve there.
+
+    For each quantity with a response, its slope on the segment over its uncertainty
+    (measurement and run spread) is a resolving power; the powers of independent
+    quantities add in quadrature, so the smallest resolvable change at ``confidence`` is
+    k / √(Σ (slope_i / σ_i)²), k the coverage factor of the spread's degrees of freedom.
+    A segment where that exceeds the whole bracket cannot be resolved at all.
+    """
+    fits = [q for q in quantities if q.fit is not None and q.total_uncertainty]
+    if not fits:
+        return []
+    points = sorted({p for q in fits for p in q.fit.parameters})
+    dof = min(q.spread_dof for q in fits)
+    k = coverage_factor(dof, confidence)
+    out = []
+    for a, b in zip(points[:-1], points[1:]):
+        mid = 0.5 * (a + b)
+        powers = {q.quantity: (q.fit(b) - q.fit(a)) / (b - a) / q.total_uncertainty for q in fits}
+        total = math.sqrt(sum(v**2 for v in powers.values()))
+        out.append({"from": a, "to": b, "smallest_resolvable_change": (k / total) if total > 0 else math.inf,
+                    "by_quantity": {name: (k / abs(v) if v else math.inf) for name, v in powers.items()},
+                    "midpoint": mid})
+    return out
+
+
+def replicate_seed(base: int, index: int) -> int:
+    """The seed of replicate ``index`` (0: the case's own), inside the range LIGGGHTS takes.
+
+    >>> replicate_seed(32452843, 0), replicate_seed(32452843, 2)
+    (32452843, 34452849)
+    """
+    span = _SEED_HI - _SEED_LO
+    return _SEED_LO + (int(base) - _SEED_LO + index * SEED_STRIDE) % span
 
 
 # --------------------------------------------------------------------------- parameters
@@ -277,7 +485,7 @@ def check_parameter(case: Case, parameter: str) -> tuple[float, float]:
             raise CaseError(case.source or "<case>", parameter, f"unknown liner {m.group(1)!r} (liners: {known})")
         return FRICTION_RANGE
     raise CaseError(case.source or "<case>", parameter,
-                    "cannot be calibrated (expected material.restraint, material.particle_friction, "
+                    "cannot be calibrated (expected material.rolling_friction, material.restraint, material.particle_friction, "
                     "material.restitution or liners.<name>.wall_friction)")
 
 
@@ -303,6 +511,9 @@ def _slug(parameter: str, value: float) -> str:
 
 
 # --------------------------------------------------------------------------- the procedure
+RunKey = tuple[float, int]  # (parameter value, replicate index)
+
+
 @dataclass
 class CalibrationResult:
     test: str
@@ -310,11 +521,13 @@ class CalibrationResult:
     parameter: str
     values: list[float]
     measured: MeasuredSet
-    runs: dict[float, BenchMeasurement]
+    runs: dict[RunKey, BenchMeasurement]
     quantities: list[QuantityResult]
     overall: Optional[float] = None
     overall_uncertainty: Optional[float] = None
     unweighted_mean: Optional[float] = None
+    interval: Optional[tuple[float, float]] = None  # CONFIDENCE interval of the overall value
+    coverage: Optional[float] = None  # the factor k of the interval: overall ± k x uncertainty
     clipped: bool = False
     confirm: Optional[BenchMeasurement] = None
     confirm_errors_pct: dict[str, float] = field(default_factory=dict)
@@ -323,15 +536,31 @@ class CalibrationResult:
     calibrated_case: Optional[Path] = None
     wall_time_s: float = 0.0
     folder: Optional[Path] = None  # where the outputs are written: run folders are stored relative to it
+    seeds: list[int] = field(default_factory=list)  # the seed of each replicate index
+    identifiability: list[dict] = field(default_factory=list)  # resolvable_change of the final bracket
+    refinements: list[dict] = field(default_factory=list)  # each value the adaptive bracket added, and why
 
     def _stored(self, directory: str | Path) -> str:
         return relative_run_folder(directory, self.folder) if self.folder is not None else str(directory)
 
+    @property
+    def smallest_resolvable_change(self) -> Optional[float]:
+        """The smallest resolvable parameter change on the segment holding the overall value
+        (else the best segment's)."""
+        if not self.identifiability:
+            return None
+        at = self.overall
+        for seg in self.identifiability:
+            if at is not None and seg["from"] <= at <= seg["to"]:
+                return seg["smallest_resolvable_change"]
+        return min(seg["smallest_resolvable_change"] for seg in self.identifiability)
+
     def summary(self) -> dict:
         runs = {}
-        for v, m in self.runs.items():
-            runs[f"{v:g}"] = {"directory": self._stored(m.directory), "quantities": m.quantities, "flags": m.flags,
-                              "fill_mass_kg": m.fill_mass_kg, "wall_time_s": m.wall_time_s, **m.final}
+        for (v, i), m in sorted(self.runs.items()):
+            runs[run_label(v, i)] = {"parameter": v, "replicate": i, "seed": self.seeds[i] if i < len(self.seeds) else None,
+                                    "directory": self._stored(m.directory), "quantities": m.quantities, "flags": m.flags,
+                                    "fill_mass_kg": m.fill_mass_kg, "wall_time_s": m.wall_time_s, **m.final}
         out = {
             "test": self.test,
             "case": self.case.name,
@@ -340,13 +569,27 @@ class CalibrationResult:
             "measured_notes": self.measured.notes,
             "parameter": self.parameter,
             "bracket": self.values,
+            "seeds": self.seeds,
+            "refinements": self.refinements,
             "runs": runs,
             "quantities": {q.quantity: q.as_dict() for q in self.quantities},
+            "identifiability": {
+                "segments": self.identifiability,
+                "smallest_resolvable_change": self.smallest_resolvable_change,
+                "meaning": f"the smallest change of {self.parameter} the measured quantities resolve at "
+                           f"{100 * CONFIDENCE:g} % on each segment of the bracket (measurement uncertainty and "
+                           "run-to-run spread over each quantity's slope, quantities in quadrature)",
+            },
             "overall": {
                 "parameter": self.overall,
                 "uncertainty": self.overall_uncertainty,
+                "interval": list(self.interval) if self.interval else None,
+                "confidence": CONFIDENCE,
+                "coverage_factor": self.coverage,
                 "unweighted_mean": self.unweighted_mean,
-                "weighting": "inverse variance of each quantity's parameter estimate (measurement uncertainty / sensitivity)",
+                "weighting": "inverse variance of each quantity's parameter estimate (measurement uncertainty and "
+                             "run-to-run spread over the sensitivity); uncertainty with the quantities' shared "
+                             "run-to-run covariance",
                 "clipped_to_valid_range": self.clipped,
                 "used": [q.quantity for q in self.quantities if q.determinable and q.parameter is not None],
             },
@@ -381,15 +624,26 @@ class CalibrationResult:
         return pd.DataFrame(rows, columns=["quantity", "run", "parameter", "simulated", "measured", "uncertainty"])
 
     def describe(self) -> list[str]:
-        lines = [f"{self.case.name}: {self.test} calibration of {self.parameter} over {', '.join(f'{v:g}' for v in self.values)}"]
+        n_seeds = max((i for _, i in self.runs), default=0) + 1
+        lines = [f"{self.case.name}: {self.test} calibration of {self.parameter} over {', '.join(f'{v:g}' for v in self.values)}"
+                 + (f", {n_seeds} seeds each" if n_seeds > 1 else "")]
         for q in self.quantities:
-            sims = ", ".join(f"{v:.4g}" for v in q.simulated)
+            ps, means, _, _, _ = replicate_means(q.parameters, q.simulated)
+            sims = ", ".join(f"{v:.4g}" for v in means)
             est = "-" if q.parameter is None else f"{q.parameter:.3f}"
             sens = "-" if q.sensitivity is None else f"{q.sensitivity:.3g}"
-            lines.append(f"  {q.quantity}: measured {q.measured:.4g} ± {q.uncertainty:.2g}; simulated {sims}; "
+            spread = f" (run-to-run ± {q.run_spread:.2g})" if q.spread_dof else ""
+            lines.append(f"  {q.quantity}: measured {q.measured:.4g} ± {q.uncertainty:.2g}; simulated {sims}{spread}; "
                          f"-> {self.parameter} = {est}; d/dp = {sens}" + (f" ({q.note})" if q.note else ""))
+        if self.identifiability:
+            segs = "; ".join(f"{seg['from']:g}-{seg['to']:g}: {seg['smallest_resolvable_change']:.3g}"
+                             for seg in self.identifiability)
+            lines.append(f"  identifiability: smallest resolvable change of {self.parameter} ({100 * CONFIDENCE:g} %) "
+                         f"per segment {segs}")
         if self.overall is not None:
-            lines.append(f"  overall {self.parameter} = {self.overall:.3f} ± {self.overall_uncertainty:.3f} "
+            interval = (f"; {100 * CONFIDENCE:g} % interval {self.interval[0]:.3f}..{self.interval[1]:.3f}"
+                        if self.interval else "")
+            lines.append(f"  overall {self.parameter} = {self.overall:.3f} ± {self.overall_uncertainty:.3f}{interval} "
                          f"(unweighted mean {self.unweighted_mean:.3f})")
         if self.confirm is not None:
             errs = ", ".join(f"{k} {v:+.1f} %" for k, v in self.confirm_errors_pct.items())
@@ -397,6 +651,11 @@ class CalibrationResult:
         for f in self.flags:
             lines.append(f"  note: {f}")
         return lines
+
+
+def run_label(value: float, replicate: int) -> str:
+    """A run's name in calibration.json: the value, and the replicate after the first."""
+    return f"{value:g}" if replicate == 0 else f"{value:g}/seed{replicate}"
 
 
 CALIBRATION_OUTPUTS = ("calibration.json", "calibration.csv", "calibration.png")
@@ -435,25 +694,76 @@ def run_folders(out: Path) -> dict[str, Path]:
     return {k: (Path(d) if Path(d).is_absolute() else Path(out) / d) for k, d in entries.items()}
 
 
+def deck_key(case: Case, test: str, n_procs: int) -> str:
+    """The run cache's key: a hash of everything the engine reads (deck text, meshes) and
+    chute's version; two runs with the same key are the same run (LIGGGHTS repeats a
+    run exactly on one process)."""
+    import hashlib
+
+    from chutecli import __version__
+
+    text, meshes, _ = render_bench_deck(case, test, n_procs=n_procs)
+    h = hashlib.sha256(f"chute {__version__}\n{text}".encode())
+    for name in sorted(meshes):
+        h.update(name.encode())
+        h.update(np.ascontiguousarray(meshes[name].triangles).tobytes())
+    return h.hexdigest()[:24]
+
+
+def _copy_run(src: Path, dest: Path) -> None:
+    """A run folder copied (hard links where the file system allows: dumps are large)."""
+    import shutil
+
+    from chutecli.io import _link_or_copy
+
+    if dest.exists():
+        shutil.rmtree(dest)
+    shutil.copytree(src, dest, symlinks=True, copy_function=_link_or_copy)
+
+
 def _run_and_measure(case: Case, test: str, directory: Path, profile: Optional[EngineProfile],
-                     reuse: bool = False, cancel: Optional[Cancel] = None) -> BenchMeasurement:
+                     reuse: bool = False, cancel: Optional[Cancel] = None, cache: Optional[Path] = None) -> BenchMeasurement:
     """Run the bench test in ``directory`` and measure it; with ``reuse``, measure the
-    run already there (``--reanalyse``)."""
+    run already there (``--reanalyse``); with a ``cache`` folder, take the run from it
+    when the same deck ran before (:func:`deck_key`) and store it there when not."""
     if reuse:
         if not (directory / "run.json").is_file():
             raise OutputExistsError(f"--reanalyse: no run in {directory}; run the calibration without --reanalyse first")
     else:
-        run_bench(case, test, directory, profile, overwrite=True, on_progress=cancel.check if cancel else None)
+        cached = None
+        if cache is not None:
+            cached = Path(cache) / deck_key(case, test, profile.n_procs)
+        if cached is not None and (cached / "run.json").is_file():
+            _copy_run(cached, directory)
+        else:
+            run_bench(case, test, directory, profile, overwrite=True, on_progress=cancel.check if cancel else None)
+            if cached is not None:
+                cached.parent.mkdir(parents=True, exist_ok=True)
+                tmp = cached.parent / f".{cached.name}.new"
+                _copy_run(directory, tmp)
+                tmp.replace(cached) if not cached.exists() else _remove(tmp)
     result = measure_run(directory)
     write_measurement(result)
     return result
 
 
+def _remove(path: Path) -> None:
+    import shutil
+
+    shutil.rmtree(path, ignore_errors=True)
+
+
 def calibrate(case: Case, test: str, measured: MeasuredSet, out: Path, profile: Optional[EngineProfile], *,
-              parameter: str = "material.restraint", values: Optional[Sequence[float]] = None,
+              parameter: str = DEFAULT_PARAMETER, values: Optional[Sequence[float]] = None,
               kind: FitKind = "auto", jobs: int = 1, confirm: bool = True, overwrite: bool = False,
-              reanalyse: bool = False, say: Callable[[str], None] = lambda s: None) -> CalibrationResult:
+              reanalyse: bool = False, seeds: int = 1, refine: int = 0, cache: Optional[Path] = None,
+              say: Callable[[str], None] = lambda s: None) -> CalibrationResult:
     """Run the whole procedure (module docstring) and write its outputs into ``out``.
+
+    ``seeds`` replicates of every bracketing value (:func:`replicate_seed`), ``refine``
+    rounds of the adaptive bracket (each adds one value, run at every seed), ``cache`` a
+    folder of earlier runs by :func:`deck_key` (a study calibrating against several
+    measurements runs each deck once).
 
     The outputs are built in a folder beside ``out`` and swapped in when the procedure
     has finished (:func:`chutecli.io.output_folder`): a failed or interrupted calibration
@@ -461,36 +771,43 @@ def calibrate(case: Case, test: str, measured: MeasuredSet, out: Path, profile: 
     calibration that ran but determined nothing is a result: it is swapped in, then
     :class:`CalibrationError` is raised.
 
-    With ``reanalyse`` the bracketing runs already in ``out/runs`` are measured again
-    (hard-linked into the new folder, not copied) and the analysis redone (another
-    measured file, other uncertainties, another fit) without running the engine; the
-    confirming run is reused when one exists at the new value, else run (``profile``
-    needed) or skipped with ``confirm=False``.
+    With ``reanalyse`` the runs already in ``out/runs`` (those the earlier
+    calibration.json names, else every bracketing value at every seed) are measured
+    again (hard-linked into the new folder, not copied) and the analysis redone
+    (another measured file, other uncertainties, another fit) without running the
+    engine or refining; the confirming run is reused when one exists at the new value,
+    else run (``profile`` needed) or skipped with ``confirm=False``.
     """
     from chutecli.io import output_folder
 
     if test not in TESTS:
         raise ValueError(f"unknown bench test {test!r}")
+    if seeds < 1 or refine < 0:
+        raise ValueError("seeds must be >= 1 and refine >= 0")
     vals = bracket_values(case, parameter, values)
-    cases = {v: with_overrides(case, {parameter: v}) for v in vals}
-    for c in cases.values():  # every deck renders (geometry, liners, time step) before anything runs
-        render_bench_deck(c, test, n_procs=profile.n_procs)
+    planned = [(v, i) for v in vals for i in range(seeds)]
     if reanalyse:
-        for v in vals:
-            if not (out / "runs" / _slug(parameter, v) / "run.json").is_file():
-                raise OutputExistsError(f"--reanalyse: no run at {parameter} = {v:g} in {out / 'runs'}; "
+        planned = _earlier_runs(out, parameter) or planned
+        refine = 0
+        for v, i in planned:
+            if not (out / "runs" / _run_slug(parameter, v, i) / "run.json").is_file():
+                raise OutputExistsError(f"--reanalyse: no run at {parameter} = {v:g}"
+                                        + (f" (seed {i})" if i else "") + f" in {out / 'runs'}; "
                                         "run the calibration without --reanalyse first")
-            run = out / "runs" / _slug(parameter, v)
+            run = out / "runs" / _run_slug(parameter, v, i)
             found = read_manifest(run, kind="bench").test
             if found != test:  # another test's quantities: none of this test's would be measured
                 raise RunError(run / "run.json", f"a {found} run, not a {test} run: --reanalyse measures the "
                                                  f"{test} runs of this calibration")
-    else:
+    for v, i in planned:  # every deck renders (geometry, liners, time step) before anything runs
+        render_bench_deck(_run_case(case, parameter, v, i), test, n_procs=profile.n_procs if profile else 1)
+    if not reanalyse:
         check_output(out, case, overwrite=overwrite)
     with output_folder(out, overwrite=overwrite or reanalyse, seed_by_link=True,
                        seed_from_existing=REUSED_ON_REANALYSE if reanalyse else ()) as folder:
-        result = _calibrate_into(folder, out, case, cases, test, measured, profile, parameter=parameter, vals=vals,
-                                 kind=kind, jobs=jobs, confirm=confirm, reanalyse=reanalyse, say=say)
+        result = _calibrate_into(folder, out, case, planned, test, measured, profile, parameter=parameter,
+                                 kind=kind, jobs=jobs, confirm=confirm, reanalyse=reanalyse, refine=refine,
+                                 n_seeds=max(i for _, i in planned) + 1, cache=cache, say=say)
     for m in [*result.runs.values(), result.confirm]:  # they were measured in the folder now at out
         if m is not None:
             m.directory = str(out / relative_run_folder(m.directory, folder))
@@ -512,9 +829,40 @@ def undetermined(result: CalibrationResult, out: Path) -> CalibrationError:
                  f"results in {out / 'calibration.json'}, no calibrated case written")
 
 
-def _calibrate_into(folder: Path, out: Path, case: Case, cases: dict[float, Case], test: str, measured: MeasuredSet,
-                    profile: Optional[EngineProfile], *, parameter: str, vals: list[float], kind: FitKind, jobs: int,
-                    confirm: bool, reanalyse: bool, say: Callable[[str], None]) -> CalibrationResult:
+def _run_case(case: Case, parameter: str, value: float, replicate: int) -> Case:
+    """The case of one bracketing run: the parameter at ``value``, the replicate's seed."""
+    over: dict = {parameter: value}
+    if replicate:
+        over["dem.seed"] = replicate_seed(case.dem.seed, replicate)
+    return with_overrides(case, over)
+
+
+def _run_slug(parameter: str, value: float, replicate: int) -> str:
+    return _slug(parameter, value) + (f"_seed{replicate}" if replicate else "")
+
+
+def _earlier_runs(out: Path, parameter: str) -> list[RunKey]:
+    """The (value, replicate) runs an earlier calibration.json in ``out`` names for ``parameter``."""
+    import json
+
+    path = Path(out) / "calibration.json"
+    try:
+        summary = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return []
+    if not isinstance(summary, dict) or summary.get("parameter") != parameter:
+        return []
+    keys = []
+    for entry in (summary.get("runs") or {}).values():
+        if isinstance(entry, dict) and isinstance(entry.get("parameter"), (int, float)):
+            keys.append((float(entry["parameter"]), int(entry.get("replicate") or 0)))
+    return sorted(set(keys))
+
+
+def _calibrate_into(folder: Path, out: Path, case: Case, planned: list[RunKey], test: str, measured: MeasuredSet,
+                    profile: Optional[EngineProfile], *, parameter: str, kind: FitKind, jobs: int, confirm: bool,
+                    reanalyse: bool, refine: int, n_seeds: int, cache: Optional[Path],
+                    say: Callable[[str], None]) -> CalibrationResult:
     """The procedure, writing into ``folder`` (swapped in at ``out`` afterwards; messages name ``out``)."""
     import time
 
@@ -523,25 +871,43 @@ def _calibrate_into(folder: Path, out: Path, case: Case, cases: dict[float, Case
     missing = [q for q in QUANTITIES[test] if q not in measured.items]
     runs_dir = folder / "runs"
     t0 = time.monotonic()
+    cancel = Cancel()
 
-    def one(v: float) -> BenchMeasurement:
+    def one(key: RunKey) -> BenchMeasurement:
+        v, i = key
         verb = "measuring the run" if reanalyse else "running"
-        say(f"{verb} {test} with {parameter} = {v:g} in {out / 'runs' / _slug(parameter, v)}")
-        m = _run_and_measure(cases[v], test, runs_dir / _slug(parameter, v), profile, reuse=reanalyse, cancel=cancel)
-        say(f"  {parameter} = {v:g}: " + ", ".join(f"{k} {x:.4g}" for k, x in m.quantities.items()))
+        slug = _run_slug(parameter, v, i)
+        say(f"{verb} {test} with {parameter} = {v:g}" + (f", seed {i + 1} of {n_seeds}" if n_seeds > 1 else "")
+            + f" in {out / 'runs' / slug}")
+        m = _run_and_measure(_run_case(case, parameter, v, i), test, runs_dir / slug, profile, reuse=reanalyse,
+                             cancel=cancel, cache=cache)
+        say(f"  {parameter} = {v:g}" + (f" (seed {i + 1})" if n_seeds > 1 else "") + ": "
+            + ", ".join(f"{k} {x:.4g}" for k, x in m.quantities.items()))
         return m
 
-    cancel = Cancel()
-    runs = dict(zip(vals, run_parallel(one, vals, jobs, cancel, str(out / "runs"))))
-    result = CalibrationResult(test, case, parameter, vals, measured, runs, [], folder=folder)
+    def run_all(keys: list[RunKey]) -> dict[RunKey, BenchMeasurement]:
+        return dict(zip(keys, run_parallel(one, keys, jobs, cancel, str(out / "runs"))))
+
+    runs = run_all(planned)
+    seeds = [replicate_seed(case.dem.seed, i) for i in range(n_seeds)]
+    result = CalibrationResult(test, case, parameter, sorted({v for v, _ in runs}), measured, runs, [], folder=folder,
+                               seeds=seeds)
+    _analyse(result, kind)
+    lo, hi = check_parameter(case, parameter)
+    for _ in range(refine):
+        step = _next_value(result, lo, hi)
+        if step is None:
+            break
+        value, why = step
+        result.refinements.append({"value": value, "reason": why})
+        say(f"refining the bracket: {parameter} = {value:g} ({why})")
+        runs.update(run_all([(value, i) for i in range(n_seeds)]))
+        result.values = sorted({v for v, _ in runs})
+        _analyse(result, kind)
     if missing:
         result.flags.append(f"not measured, not used: {', '.join(missing)}")
-    for item in measured:
-        sims = [runs[v].quantities.get(item.quantity) for v in vals]
-        result.quantities.append(analyse_quantity(item.quantity, item.value, item.uncertainty, vals, sims, kind))
-    for v, m in runs.items():
-        result.flags.extend(f"run at {v:g}: {f}" for f in m.flags)
-    _combine_overall(result)
+    for (v, i), m in sorted(runs.items()):
+        result.flags.extend(f"run at {run_label(v, i)}: {f}" for f in m.flags)
     if result.overall is not None and confirm:
         _confirm(result, runs_dir, profile, reanalyse, say, shown=out / "runs")
     result.wall_time_s = time.monotonic() - t0
@@ -549,22 +915,112 @@ def _calibrate_into(folder: Path, out: Path, case: Case, cases: dict[float, Case
     return result
 
 
+def _analyse(result: CalibrationResult, kind: FitKind) -> None:
+    """Every quantity against the runs so far, the identifiability check and the overall value."""
+    keys = sorted(result.runs)
+    result.quantities = []
+    for item in result.measured:
+        sims = [result.runs[k].quantities.get(item.quantity) for k in keys]
+        result.quantities.append(analyse_quantity(item.quantity, item.value, item.uncertainty, [v for v, _ in keys], sims, kind))
+    result.identifiability = resolvable_change(result.quantities)
+    result.flags = [f for f in result.flags if not f.startswith(_OVERALL_FLAGS)]
+    result.overall = result.overall_uncertainty = result.unweighted_mean = result.interval = result.coverage = None
+    _combine_overall(result)
+
+
+def _next_value(result: CalibrationResult, lo: float, hi: float) -> Optional[tuple[float, str]]:
+    """The value the adaptive bracket adds next, and why; None when refining cannot help.
+
+    The midpoint of the segment that holds the overall value (while nothing determines
+    it: of the segment where the quantities resolve the parameter best, i.e. where the
+    response is steepest against its noise), unless that segment is already narrower
+    than the smallest change the quantities resolve there (identifiability check), or
+    no segment resolves anything.
+    """
+    segments = result.identifiability
+    if not segments:
+        return None
+    best = min(segments, key=lambda seg: seg["smallest_resolvable_change"])
+    if not math.isfinite(best["smallest_resolvable_change"]) or \
+            best["smallest_resolvable_change"] >= result.values[-1] - result.values[0]:
+        result.flags.append(f"identifiability: no segment of the bracket resolves {result.parameter} "
+                            f"(the smallest resolvable change, {best['smallest_resolvable_change']:.3g}, exceeds the "
+                            "bracket): not refined")
+        return None
+    if result.overall is not None:
+        at = result.overall
+        seg = next((g for g in segments if g["from"] <= at <= g["to"]), best)
+        why = f"the segment {seg['from']:g}-{seg['to']:g} holds the estimate {at:.3g}"
+    else:
+        seg = best
+        why = f"the steepest segment against the noise, {seg['from']:g}-{seg['to']:g}; nothing determines it yet"
+    width = seg["to"] - seg["from"]
+    if width / 2 < seg["smallest_resolvable_change"]:
+        result.flags.append(f"identifiability: the segment {seg['from']:g}-{seg['to']:g} is already within twice the "
+                            f"smallest resolvable change ({seg['smallest_resolvable_change']:.3g}): not refined further")
+        return None
+    value = round(0.5 * (seg["from"] + seg["to"]), 6)
+    if not lo <= value <= hi or value in result.values:
+        return None
+    return value, why
+
+
+_OVERALL_FLAGS = ("no measured quantity determines", "the combined value")
+
+
 def _combine_overall(result: CalibrationResult) -> None:
     """The overall value: the inverse-variance mean of the quantities that determine the
-    parameter, clipped to its range (flagged), or a flag that none does."""
+    parameter, clipped to its range (flagged), or a flag that none does; its uncertainty
+    with the covariance the quantities share through the runs' randomness, and the
+    :data:`CONFIDENCE` interval."""
     used = [q for q in result.quantities if q.determinable and q.parameter is not None]
     if not used:
         result.flags.append(f"no measured quantity determines {result.parameter} with this test")
         return
-    p, s = combine_estimates([q.parameter for q in used], [q.parameter_uncertainty for q in used])
+    estimates = [q.parameter for q in used]
+    sigmas = [q.parameter_uncertainty for q in used]
+    covariance = _estimate_covariance(result, used)
+    p, s = combine_correlated(estimates, sigmas, covariance)
     lo, hi = check_parameter(result.case, result.parameter)
     clipped = min(max(p, lo), hi)
     result.clipped = clipped != p
     result.overall = round(clipped, DECIMALS)
     result.overall_uncertainty = s
-    result.unweighted_mean = float(np.mean([q.parameter for q in used]))
+    result.coverage = coverage_factor(min(q.spread_dof for q in used))
+    result.interval = tuple(min(max(v, lo), hi) for v in (p - result.coverage * s, p + result.coverage * s))
+    result.unweighted_mean = float(np.mean(estimates))
     if result.clipped:
         result.flags.append(f"the combined value {p:.3g} lies outside {lo:g}..{hi:g}: clipped")
+
+
+def _estimate_covariance(result: CalibrationResult, used: list[QuantityResult]) -> np.ndarray:
+    """Covariance of the quantities' parameter estimates: measurement uncertainties on
+    the diagonal, plus the run-to-run covariance of the quantities (pooled over the
+    replicates of every value, (1 + 1/n) as in :func:`analyse_quantity`) over the
+    product of their sensitivities."""
+    n = len(used)
+    cov = np.diag([(q.uncertainty / q.sensitivity) ** 2 for q in used])
+    groups: dict[float, list[BenchMeasurement]] = {}
+    for (v, _), m in result.runs.items():
+        groups.setdefault(v, []).append(m)
+    deviations = []
+    for members in groups.values():
+        if len(members) < 2:
+            continue
+        table = np.array([[m.quantities.get(q.quantity, math.nan) for q in used] for m in members], dtype=float)
+        if not np.all(np.isfinite(table)):
+            continue
+        deviations.append(table - table.mean(axis=0))
+    dof = sum(d.shape[0] - 1 for d in deviations)
+    if dof:
+        stacked = np.vstack(deviations)
+        run_cov = stacked.T @ stacked / dof
+        n_rep = min(q.n_runs for q in used) or 1
+        slopes = np.array([q.sensitivity for q in used])
+        cov = cov + run_cov * (1 + 1 / n_rep) / np.outer(slopes, slopes)
+    else:  # no replicates: the spread is unknown, the diagonal is all there is
+        cov = cov + np.diag([0.0] * n)
+    return cov
 
 
 def _confirm(result: CalibrationResult, runs_dir: Path, profile: Optional[EngineProfile], reanalyse: bool,

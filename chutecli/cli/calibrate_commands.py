@@ -51,12 +51,22 @@ def _assignments(values: tuple[str, ...], option: str) -> dict:
 @click.option("--measured", type=click.Path(dir_okay=False, path_type=Path), required=True,
               help="Measured quantities: CSV (quantity,value,uncertainty) or YAML.")
 @out_option()
-@click.option("--parameter", default="material.restraint", show_default=True,
-              help="Key path of the parameter: material.restraint, material.particle_friction, "
-                   "material.restitution or liners.<name>.wall_friction.")
-@click.option("--values", help="Bracketing values V1,V2[,V3...] (default 0,1 for restraint); more than two: a fit.")
-@click.option("--fit", type=click.Choice(["auto", "linear", "quadratic"]), default="auto", show_default=True,
-              help="auto: 2 values interpolate, 3 fit a line, 4+ a parabola (least squares).")
+@click.option("--profile", "profile_csv", type=click.Path(dir_okay=False, path_type=Path),
+              help="Side-image edge points of the measured heap (CSV x_m,z_m): adds its angle of repose.")
+@click.option("--parameter", default="material.rolling_friction", show_default=True,
+              help="Key path of the parameter: material.rolling_friction, material.restraint (the paper's), "
+                   "material.particle_friction, material.restitution or liners.<name>.wall_friction.")
+@click.option("--values", help="Bracketing values V1,V2[,V3...] (default 0,0.25,0.5 for rolling friction, "
+                                "0,1 for restraint).")
+@click.option("--seeds", type=click.IntRange(1, 20), default=3, show_default=True,
+              help="Runs of every bracketing value, each with another seed: their spread enters the uncertainty.")
+@click.option("--refine", type=click.IntRange(0, 10), default=2, show_default=True,
+              help="Values the adaptive bracket may add where the answer lies (each run at every seed).")
+@click.option("--cache", type=click.Path(file_okay=False, path_type=Path),
+              help="Folder of earlier bench runs by deck hash: a deck run before is taken from it, not run again.")
+@click.option("--fit", type=click.Choice(["auto", "local", "linear", "quadratic"]), default="auto", show_default=True,
+              help="auto: 2 values interpolate, more: local (lines between neighbouring values); "
+                   "linear, quadratic: least squares.")
 @jobs_option
 @np_option
 @liggghts_option
@@ -66,15 +76,19 @@ def _assignments(values: tuple[str, ...], option: str) -> dict:
               help="Measure the runs already in OUT/runs again and redo the analysis (no new bracketing runs).")
 @overwrite_option
 @domain_errors
-def calibrate(test: str, case: Path, measured: Path, out: Path, parameter: str, values: Optional[str], fit: str,
+def calibrate(test: str, case: Path, measured: Path, out: Path, profile_csv: Optional[Path], parameter: str,
+              values: Optional[str], seeds: int, refine: int, cache: Optional[Path], fit: str,
               jobs: int, n_procs: int, liggghts: Optional[str], timeout_s: Optional[float], confirm: bool,
               reanalyse: bool, overwrite: bool) -> None:
     """Calibrate the DEM material against bench test TEST (slump or hopper) on CASE.
 
-    Runs the test at bracketing values of one parameter, finds for each measured
-    quantity the value that reproduces it, combines them (weighted by each quantity's
-    uncertainty over its sensitivity), confirms with one more run and writes the
-    calibrated case into OUT, never over the input.
+    Runs the test at bracketing values of one parameter (by default the rolling
+    friction mu_r, each value with --seeds seeds, the bracket refined where the answer
+    lies), finds for each measured quantity the value that reproduces it, combines them
+    (weighted by each quantity's uncertainty and run-to-run spread over its
+    sensitivity), prints the smallest parameter change the quantities resolve and the
+    95 % interval, confirms with one more run and writes the calibrated case into OUT,
+    never over the input.
 
     slump: a tube on a belt, filled, lifted; heap diameter, height and time to form it
     (the paper: 63 % restraint, 8.5 % error). hopper: a hopper discharging onto a belt;
@@ -84,7 +98,7 @@ def calibrate(test: str, case: Path, measured: Path, out: Path, parameter: str, 
     Example: chute calibrate slump cases/calibration/uow_pellets_slump.yaml
     --measured cases/calibration/uow_pellets_slump_measured.csv --out out/calibrate_slump
     """
-    from chutecli.calibrate.measured import load_measured
+    from chutecli.calibrate.measured import load_measured, with_profile
     from chutecli.calibrate.procedure import calibrate as run_calibration
     from chutecli.dem.engine import EngineProfile
     from chutecli.spec.loader import load_case
@@ -92,6 +106,8 @@ def calibrate(test: str, case: Path, measured: Path, out: Path, parameter: str, 
 
     loaded = load_case(case)
     meas = load_measured(measured, test)
+    if profile_csv is not None:
+        meas = with_profile(meas, profile_csv)
     vals = None
     if values:
         vals = []
@@ -102,7 +118,8 @@ def calibrate(test: str, case: Path, measured: Path, out: Path, parameter: str, 
             vals.append(float(v))
     profile = EngineProfile.find(liggghts, n_procs=n_procs, timeout_s=timeout_s)
     result = run_calibration(loaded, test, meas, out, profile, parameter=parameter, values=vals, kind=fit, jobs=jobs,
-                             confirm=confirm, overwrite=overwrite, reanalyse=reanalyse, say=_say)
+                             confirm=confirm, overwrite=overwrite, reanalyse=reanalyse, seeds=seeds, refine=refine,
+                             cache=cache, say=_say)
     for line in result.describe():
         click.echo(line)
     click.echo(f"calibrated case {result.calibrated_case}; outputs in {out}")
@@ -117,13 +134,17 @@ def calibrate(test: str, case: Path, measured: Path, out: Path, parameter: str, 
               help="Run the case with this key changed (repeatable), e.g. --set material.restraint=0.63.")
 @click.option("--measured-out", type=click.Path(dir_okay=False, path_type=Path),
               help="Also write the measured quantities as a CSV that chute calibrate reads.")
+@click.option("--profile-out", type=click.Path(dir_okay=False, path_type=Path),
+              help="Also write the heap's side-image edge points (x_m,z_m) for chute calibrate --profile "
+                   "(the angle of repose is then left out of --measured-out).")
 @np_option
 @liggghts_option
 @timeout_option
 @overwrite_option
 @domain_errors
-def bench(test: str, case: Path, out: Path, assignments: tuple[str, ...], measured_out: Optional[Path], n_procs: int,
-          liggghts: Optional[str], timeout_s: Optional[float], overwrite: bool) -> None:
+def bench(test: str, case: Path, out: Path, assignments: tuple[str, ...], measured_out: Optional[Path],
+          profile_out: Optional[Path], n_procs: int, liggghts: Optional[str], timeout_s: Optional[float],
+          overwrite: bool) -> None:
     """Run one bench test (slump or hopper) on CASE and measure it as the rig would.
 
     Writes the run (deck, meshes, dumps, logs), OUT/bench.json (heap diameter, height,
@@ -131,7 +152,7 @@ def bench(test: str, case: Path, out: Path, assignments: tuple[str, ...], measur
     """
     from chutecli.calibrate.bench import run_bench
     from chutecli.calibrate.measure import measure_run, write_measurement
-    from chutecli.calibrate.measured import write_measured_csv
+    from chutecli.calibrate.measured import write_measured_csv, write_profile_csv
     from chutecli.dem.engine import EngineProfile
     from chutecli.spec.loader import load_case
     from chutecli.spec.overrides import with_overrides
@@ -145,8 +166,9 @@ def bench(test: str, case: Path, out: Path, assignments: tuple[str, ...], measur
         over[key] = items[0]
     if over:
         loaded = with_overrides(loaded, over)
-    if measured_out is not None and measured_out.exists() and not overwrite:
-        raise click.UsageError(f"--measured-out: {measured_out} exists; pass --overwrite to replace it")
+    for option, path in (("--measured-out", measured_out), ("--profile-out", profile_out)):
+        if path is not None and path.exists() and not overwrite:
+            raise click.UsageError(f"{option}: {path} exists; pass --overwrite to replace it")
     profile = EngineProfile.find(liggghts, n_procs=n_procs, timeout_s=timeout_s)
     manifest = run_bench(loaded, test, out, profile, overwrite=overwrite)
     result = measure_run(out)
@@ -156,10 +178,14 @@ def bench(test: str, case: Path, out: Path, assignments: tuple[str, ...], measur
         click.echo(f"  {k}: {v:.4g}")
     for f in result.flags:
         click.echo(f"  note: {f}")
+    command = " ".join(["chute bench", test, str(case), "--out", str(out)] + [f"--set {a}" for a in assignments])
     if measured_out is not None:
-        write_measured_csv(result, measured_out, command=" ".join(["chute bench", test, str(case), "--out", str(out)]
-                                                                   + [f"--set {a}" for a in assignments]))
+        write_measured_csv(result, measured_out, command=command,
+                           leave_out=("angle_of_repose_deg",) if profile_out is not None else ())
         click.echo(f"measured quantities in {measured_out}")
+    if profile_out is not None:
+        write_profile_csv(result, profile_out, command=command)
+        click.echo(f"side-image edge points in {profile_out}")
     click.echo(f"outputs in {out}")
 
 

@@ -44,7 +44,8 @@ def calibrated(tmp_path_factory):
     digest = hashlib.sha256(SMOKE.read_bytes()).hexdigest()
     out = tmp / "out"
     res = CliRunner().invoke(cli, ["calibrate", "slump", str(SMOKE), "--measured", str(measured), "--out", str(out),
-                                   "--values", "0.5,1", "--jobs", "2"])
+                                   "--parameter", "material.restraint", "--values", "0.5,1", "--seeds", "1",
+                                   "--refine", "0", "--jobs", "2"])
     assert res.exit_code == 0, res.output
     assert hashlib.sha256(SMOKE.read_bytes()).hexdigest() == digest  # the input case is never touched
     return out, res.output
@@ -112,7 +113,8 @@ def test_ctrl_c_stops_every_parallel_run(tmp_path, signal_name):
     long_case = write_case(with_overrides(smoke, {"calibration.slump.duration_s": 20 * smoke.calibration.slump.duration_s}),
                            tmp_path / "long_slump.yaml", recordings_from=SMOKE.parent)
     proc = subprocess.Popen([sys.executable, "-m", "chutecli", "calibrate", "slump", str(long_case), "--measured", str(measured),
-                             "--out", str(out), "--values", "0.5,1", "--jobs", "2"],
+                             "--out", str(out), "--parameter", "material.restraint", "--values", "0.5,1",
+                             "--seeds", "1", "--jobs", "2"],
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     # the calibration is built beside out (.out.new-*) and each run beside its own folder
     running = [f"runs/.{r}.new-*/screen.log" for r in ("restraint_0.5", "restraint_1")]

@@ -64,7 +64,8 @@ def test_missing_measured_file(tmp_path):
     (["--parameter", "material.bulk_density_kgm3"], "material.bulk_density_kgm3: cannot be calibrated"),
     (["--parameter", "liners.glass.wall_friction"], "liners.glass.wall_friction: unknown liner 'glass'"),
     (["--parameter", "material.particle_friction"], "give the bracketing values with --values"),
-    (["--values", "0,1.5"], "material.restraint: expected values in 0..1"),
+    (["--values", "0,1.5"], "material.rolling_friction: expected values in 0..1"),
+    (["--parameter", "material.restraint", "--values", "0,1.5"], "material.restraint: expected values in 0..1"),
 ])
 def test_bad_parameter_or_bracket_names_the_key(tmp_path, args, words):
     out = tmp_path / "out"
@@ -240,7 +241,8 @@ def test_reanalyse_reads_the_runs_in_out_and_stores_them_relative(tmp_path):
     for name in ("restraint_0", "restraint_1"):
         shutil.copytree(BENCH_RUNS / "slump", out / "runs" / name)
     (out / "calibration.json").write_text('{"earlier": true}\n')
-    res = run("calibrate", "slump", SLUMP, "--measured", MEASURED, "--out", out, "--reanalyse", "--no-confirm")
+    res = run("calibrate", "slump", SLUMP, "--measured", MEASURED, "--out", out, "--reanalyse", "--no-confirm",
+              "--parameter", "material.restraint", "--seeds", "1")
     line = one_line_error(res, 2)
     assert "no measured quantity determines material.restraint" in line
     assert "heap_diameter_m: this test cannot determine it" in line
@@ -272,7 +274,7 @@ def test_undetermined_by_the_runs_is_a_run_failure(tmp_path):
             late.unlink()
     res = run("calibrate", "hopper", CASES / "calibration" / "uow_pellets_hopper.yaml",
               "--measured", CASES / "calibration" / "uow_pellets_hopper_measured.csv",
-              "--out", out, "--reanalyse", "--no-confirm")
+              "--out", out, "--reanalyse", "--no-confirm", "--parameter", "material.restraint", "--seeds", "1")
     line = one_line_error(res, 3)
     assert "discharge_time_s: fewer than two runs measured this quantity" in line
     assert "results in" in line and (out / "calibration.json").is_file()  # a result all the same
@@ -288,7 +290,7 @@ def test_reanalyse_refuses_runs_of_another_test(tmp_path):
     (out / "calibration.json").write_text('{"earlier": true}\n')
     res = run("calibrate", "hopper", CASES / "calibration" / "uow_pellets_hopper.yaml",
               "--measured", CASES / "calibration" / "uow_pellets_hopper_measured.csv",
-              "--out", out, "--reanalyse", "--no-confirm")
+              "--out", out, "--reanalyse", "--no-confirm", "--parameter", "material.restraint", "--seeds", "1")
     line = one_line_error(res, 3)
     assert line == (f"Error: {out / 'runs' / 'restraint_0' / 'run.json'}: a slump run, not a hopper run: "
                     "--reanalyse measures the hopper runs of this calibration")
@@ -312,6 +314,7 @@ def test_reanalyse_without_runs_is_refused_and_touches_nothing(tmp_path):
     out = tmp_path / "out"
     out.mkdir()
     (out / "calibration.json").write_text("{}")
-    line = one_line_error(run("calibrate", "slump", SLUMP, "--measured", MEASURED, "--out", out, "--reanalyse"))
+    line = one_line_error(run("calibrate", "slump", SLUMP, "--measured", MEASURED, "--out", out, "--reanalyse",
+                              "--parameter", "material.restraint"))
     assert "--reanalyse: no run at material.restraint = 0" in line
     assert (out / "calibration.json").read_text() == "{}" and not list(tmp_path.glob(".out.*"))

@@ -120,3 +120,35 @@ def test_discharge_time_linear_mass():
     assert math.isnan(discharge_time(t, np.ones_like(t), 0.5))
     with pytest.raises(ValueError):
         discharge_time(t, m, 0.5, share=1.5)
+
+
+def test_angle_of_repose_of_a_cone_and_its_error():
+    """Edge points of a cone of 30 deg on both sides (with a flat top and a toe outside
+    the flank band): the fit gives 30 deg exactly, error 0; with noise, the error is the
+    slope's standard error, which shrinks as 1/sqrt(n)."""
+    from chutecli.calibrate.measure import angle_of_repose
+
+    x = np.linspace(-0.1, 0.1, 81)
+    z = np.clip(0.1 * np.tan(np.radians(30)) - np.abs(x) * np.tan(np.radians(30)), 0, 0.05)
+    angle, error = angle_of_repose(x, z)
+    assert angle == pytest.approx(30.0, abs=1e-9) and error == pytest.approx(0.0, abs=1e-9)
+    rng = np.random.default_rng(3)
+    errors = []
+    for n in (81, 801):
+        xs = np.linspace(-0.1, 0.1, n)
+        zs = np.clip(0.1 * np.tan(np.radians(30)) - np.abs(xs) * np.tan(np.radians(30)), 0, 0.05) + rng.normal(0, 5e-4, n)
+        a, e = angle_of_repose(xs, zs)
+        assert abs(a - 30) < 4 * e
+        errors.append(e)
+    assert errors[1] == pytest.approx(errors[0] / np.sqrt(10), rel=0.35)
+    assert np.isnan(angle_of_repose([0.0, 0.01], [0.02, 0.01])[0])  # too few points
+
+
+def test_side_profile_of_one_sphere():
+    from chutecli.calibrate.measure import side_profile
+
+    p = side_profile(np.array([0.0]), np.array([0.01]), np.array([0.01]), column_m=0.005)
+    # columns at +-0.0025 and +-0.0075 from the centre: the disc's top there
+    assert list(p["x_m"]) == pytest.approx([-0.0075, -0.0025, 0.0025, 0.0075])
+    assert list(p["z_m"]) == pytest.approx([0.01 + np.sqrt(1e-4 - 0.0075**2), 0.01 + np.sqrt(1e-4 - 0.0025**2)] * 1
+                                           + [0.01 + np.sqrt(1e-4 - 0.0025**2), 0.01 + np.sqrt(1e-4 - 0.0075**2)])

@@ -40,8 +40,10 @@ def test_two_runs_interpolate_linearly_as_the_paper_did():
 
 
 def test_auto_fit_kinds():
-    assert fit_response([0, 0.5, 1], [1, 2, 3.5]).kind == "linear"
-    assert fit_response([0, 0.3, 0.6, 1], [1, 2, 3.5, 3.9]).kind == "quadratic"
+    # more than two values: straight lines between neighbours (an adaptive bracket's samples)
+    assert fit_response([0, 0.5, 1], [1, 2, 3.5]).kind == "local"
+    assert fit_response([0, 0.3, 0.6, 1], [1, 2, 3.5, 3.9]).kind == "local"
+    assert fit_response([0, 0.5, 1], [1, 2, 3.5], "linear").kind == "linear"
     assert fit_response([0, 0.5, 1], [1, 2, 3.5], "quadratic").kind == "quadratic"
     with pytest.raises(ValueError):
         fit_response([0, 1], [1, 2], "quadratic")
@@ -170,3 +172,82 @@ def test_parameters_and_brackets():
     assert info.value.key == "material.restraint" and "0..1" in info.value.message
     with pytest.raises(CaseError):
         bracket_values(case, "material.restraint", [0.5, 0.5])
+
+
+# --------------------------------------------------------------------------- replicates, adaptive bracket (issue 14)
+def test_replicate_means_and_pooled_spread():
+    from chutecli.calibrate.procedure import replicate_means
+
+    ps, means, counts, spread, dof = replicate_means([0, 0, 0, 1, 1, 2], [1, 2, 3, 5, 7, None])
+    assert ps == [0, 1] and means == [2, 6] and counts == [3, 2]
+    # pooled: (1 + 0 + 1 + 1 + 1) / (2 + 1) = 4/3
+    assert spread == pytest.approx(math.sqrt(4 / 3)) and dof == 3
+    assert replicate_means([0, 1], [1, 2])[3:] == (0.0, 0)
+
+
+def test_spread_enters_the_uncertainty_and_the_flag():
+    """σ² = u² + s² (1 + 1/n): a quantity whose change over the bracket is larger than its
+    measurement uncertainty but not than its run-to-run spread cannot determine it."""
+    p = [0, 0, 0, 1, 1, 1]
+    q = analyse_quantity("heap_height_m", 0.02, 0.001, p, [0.018, 0.022, 0.020, 0.021, 0.025, 0.023], "auto")
+    assert q.run_spread == pytest.approx(0.002) and q.spread_dof == 4 and q.n_runs == 3
+    assert q.total_uncertainty == pytest.approx(math.sqrt(0.001**2 + 0.002**2 * (1 + 1 / 3)))
+    assert q.change_over_bracket == pytest.approx(0.003)
+    assert q.determinable and q.parameter_uncertainty == pytest.approx(q.total_uncertainty / 0.003)
+    noisy = analyse_quantity("heap_height_m", 0.02, 0.001, p, [0.015, 0.025, 0.020, 0.018, 0.028, 0.023], "auto")
+    assert not noisy.determinable and "run-to-run spread" in noisy.note
+
+
+def test_local_fit_crossings_ambiguity_and_extrapolation():
+    from chutecli.calibrate.procedure import LocalFit
+
+    fit = fit_response([0, 0.25, 0.5], [0.0, 0.232, 0.203])
+    assert isinstance(fit, LocalFit)
+    assert fit.slope(0.1) == pytest.approx(0.928) and fit.slope(0.4) == pytest.approx(-0.116)
+    assert fit.crossings(0.21) == pytest.approx([0.21 / 0.928, 0.25 + 0.022 / 0.116])
+    q = analyse_quantity("heap_diameter_m", 0.21, 0.005, [0, 0.25, 0.5], [0.0, 0.232, 0.203])
+    assert not q.determinable and "uniquely" in q.note and len(q.ambiguous) == 2
+    p, inside = solve_parameter(fit_response([0, 0.25, 0.5], [1.0, 2.0, 4.0]), 5.0)
+    assert not inside and p == pytest.approx(0.5 + 1.0 / 8.0)  # the upper segment extended
+    # beyond a peak inside the bracket (the diameter of a slump): no value gives it
+    assert solve_parameter(fit_response([0, 0.125, 0.25, 0.5], [0.0, 0.217, 0.214, 0.205]), 0.235) == (None, False)
+    # below the lower end, the response falling towards it: extended below the bracket
+    p, inside = solve_parameter(fit_response([0.125, 0.25, 0.5], [3.7, 9.4, 13.9]), 0.86)
+    assert not inside and p == pytest.approx(0.125 - (3.7 - 0.86) / ((9.4 - 3.7) / 0.125))
+
+
+def test_correlated_combination():
+    from chutecli.calibrate.procedure import combine_correlated
+
+    p, s = combine_correlated([0.2, 0.3], [0.05, 0.1], np.diag([0.05**2, 0.1**2]))
+    assert (p, s) == pytest.approx(combine_estimates([0.2, 0.3], [0.05, 0.1]))
+    # fully correlated errors: no gain from the second estimate, s = the weighted mean of the sigmas
+    full = np.outer([0.05, 0.1], [0.05, 0.1])
+    w = np.array([1 / 0.05**2, 1 / 0.1**2]) / (1 / 0.05**2 + 1 / 0.1**2)
+    assert combine_correlated([0.2, 0.3], [0.05, 0.1], full)[1] == pytest.approx(float(w @ [0.05, 0.1]))
+
+
+def test_coverage_factor_and_seeds():
+    from chutecli.calibrate.procedure import coverage_factor, replicate_seed
+
+    assert coverage_factor(0) == pytest.approx(1.959964, rel=1e-6)
+    assert coverage_factor(10) == pytest.approx(2.228139, rel=1e-6)  # Student's t, 97.5 %, 10 dof
+    assert replicate_seed(32452843, 0) == 32452843
+    seeds = [replicate_seed(2**31 - 1002, i) for i in range(5)]
+    assert len(set(seeds)) == 5 and all(10_001 <= s <= 2**31 - 1001 for s in seeds)
+
+
+def test_resolvable_change_per_segment():
+    """Two quantities: on a segment, slopes a, b over uncertainties σa, σb resolve
+    k / sqrt((a/σa)² + (b/σb)²); a flat segment resolves nothing from that quantity."""
+    from chutecli.calibrate.procedure import coverage_factor, resolvable_change
+
+    p = [0, 0.5, 1]
+    qa = analyse_quantity("heap_height_m", 0.02, 0.001, p, [0.01, 0.02, 0.02])
+    qb = analyse_quantity("heap_diameter_m", 0.2, 0.005, p, [0.25, 0.2, 0.15])
+    segs = resolvable_change([qa, qb])
+    k = coverage_factor(0)
+    assert [s["from"] for s in segs] == [0, 0.5]
+    assert segs[0]["smallest_resolvable_change"] == pytest.approx(k / math.hypot(0.02 / 0.001, 0.1 / 0.005))
+    assert segs[1]["smallest_resolvable_change"] == pytest.approx(k / (0.1 / 0.005))
+    assert segs[1]["by_quantity"]["heap_height_m"] == math.inf

@@ -58,7 +58,8 @@ def test_slump_heap_against_the_frames(slump):
 
 
 def test_slump_regression(slump):
-    assert slump.quantities == pytest.approx(SLUMP_RECORDED, rel=1e-9)
+    assert {k: slump.quantities[k] for k in SLUMP_RECORDED} == pytest.approx(SLUMP_RECORDED, rel=1e-9)
+    assert slump.quantities["angle_of_repose_deg"] == pytest.approx(ANGLES["slump"], rel=1e-9)
 
 
 def test_hopper_heap_and_discharge_against_the_frames(hopper):
@@ -79,7 +80,28 @@ def test_hopper_heap_and_discharge_against_the_frames(hopper):
 
 
 def test_hopper_regression(hopper):
-    assert hopper.quantities == pytest.approx(HOPPER_RECORDED, rel=1e-9)
+    assert {k: hopper.quantities[k] for k in HOPPER_RECORDED} == pytest.approx(HOPPER_RECORDED, rel=1e-9)
+    assert hopper.quantities["angle_of_repose_deg"] == pytest.approx(ANGLES["hopper"], rel=1e-9)
+
+
+@pytest.mark.parametrize("name", ["slump", "hopper"])
+def test_side_profile_against_the_frames(name, slump, hopper):
+    """The side profile's edge points against the last frame, computed here directly: no
+    heap particle's silhouette pokes above the profile, and at every edge point some
+    particle's top reaches it (to rounding)."""
+    run = {"slump": slump, "hopper": hopper}[name]
+    m, frames = _frames(DATA / name)
+    _, last = frames[-1]
+    speed = np.sqrt(last["vx"] ** 2 + last["vy"] ** 2 + last["vz"] ** 2)
+    heap = (speed <= IN_FLIGHT_MPS) & (np.hypot(last["x"], last["y"]) <= run.series["diameter_m"].iloc[-1] / 2)
+    if m.outlet_z_m is not None:
+        heap &= last["z"] < m.outlet_z_m
+    x, z, r = last["x"][heap], last["z"][heap], last["radius"][heap]
+    for px, pz in zip(run.profile["x_m"], run.profile["z_m"]):
+        reach = r**2 - (px - x) ** 2
+        tops = z[reach >= 0] + np.sqrt(reach[reach >= 0])
+        assert tops.max() == pytest.approx(pz, abs=1e-12)
+    assert 1 < run.quantities["angle_of_repose_deg"] < 40
 
 
 def test_measurement_files(tmp_path, slump):
@@ -87,7 +109,7 @@ def test_measurement_files(tmp_path, slump):
     shutil.copytree(DATA / "slump", run)
     files = write_measurement(measure_run(run))
     names = {f.name for f in files}
-    assert names == {"bench.json", "heap_series.csv"}
+    assert names == {"bench.json", "heap_series.csv", "heap_profile.csv"}
     import json
 
     data = json.loads((run / "bench.json").read_text())
@@ -103,5 +125,7 @@ def test_not_a_bench_run_is_refused():
 
 #: What this version measured on the recorded frames (see the module docstring).
 SLUMP_RECORDED = {"heap_diameter_m": 0.12435398230088487, "heap_height_m": 0.0278573, "heap_time_s": 0.3244636667225171}
+#: The angle of repose this version measures on them (added with the side profile, issue 14).
+ANGLES = {"slump": 5.866815950231021, "hopper": 13.441903129237184}
 HOPPER_RECORDED = {"heap_diameter_m": 0.15000000000000002, "heap_height_m": 0.0355748, "heap_time_s": 0.8245727361215336,
                    "discharge_time_s": 0.7832552320996615}
