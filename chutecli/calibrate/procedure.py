@@ -390,6 +390,23 @@ class QuantityResult:
         }
 
 
+def consistent_regions(fit: LocalFit, target: float, sigma: float, n: int = 2001) -> list[float]:
+    """The middles of the separate stretches of the bracket where the response lies within
+    ``sigma`` of ``target`` (one stretch: the quantity points to one place; several: a
+    response that peaks or flattens sends it to more than one, within its noise)."""
+    grid = np.linspace(*fit.bracket, n)
+    near = np.abs(fit(grid) - target) <= sigma
+    out, start = [], None
+    for i, flag in enumerate(near):
+        if flag and start is None:
+            start = i
+        if start is not None and (not flag or i == n - 1):
+            end = i if flag else i - 1
+            out.append(float(0.5 * (grid[start] + grid[end])))
+            start = None
+    return out
+
+
 def analyse_quantity(quantity: str, measured: float, uncertainty: float, parameters: Sequence[float],
                      simulated: Sequence[float], kind: FitKind = "auto") -> QuantityResult:
     """Fit, solve and judge one quantity (see the module docstring).
@@ -409,14 +426,14 @@ def analyse_quantity(quantity: str, measured: float, uncertainty: float, paramet
     res.fit = fit_response(ps, means, kind)
     res.change_over_bracket = res.fit.change_over_bracket()
     res.parameter, res.inside_bracket = solve_parameter(res.fit, measured)
-    if isinstance(res.fit, LocalFit):
-        crossings = res.fit.crossings(measured)
-        if len(crossings) > 1:
-            res.ambiguous = crossings
     lo, hi = res.fit.bracket
     at = res.parameter if res.parameter is not None else 0.5 * (lo + hi)
     res.sensitivity = res.fit.slope(min(max(at, lo), hi))
     res.total_uncertainty = math.sqrt(uncertainty**2 + spread**2 * (1 + 1 / max(1, res.n_runs)))
+    if isinstance(res.fit, LocalFit):
+        res.ambiguous = consistent_regions(res.fit, measured, res.total_uncertainty)
+        if len(res.ambiguous) < 2:
+            res.ambiguous = []
     res.determinable = res.change_over_bracket >= res.total_uncertainty and res.sensitivity != 0
     if not res.determinable:
         what = "its measurement uncertainty" if spread == 0 else "its measurement uncertainty and run-to-run spread"
@@ -425,8 +442,8 @@ def analyse_quantity(quantity: str, measured: float, uncertainty: float, paramet
         return res
     if res.ambiguous:
         res.determinable = False
-        res.note = ("this test cannot determine it uniquely: the measured value is reached at "
-                    + ", ".join(f"{c:.3g}" for c in res.ambiguous))
+        res.note = ("this test cannot determine it uniquely: the response comes within the uncertainty of the "
+                    "measured value on separate stretches of the bracket, about " + ", ".join(f"{c:.3g}" for c in res.ambiguous))
         return res
     res.parameter_uncertainty = res.total_uncertainty / abs(res.sensitivity)
     if res.parameter is None:
@@ -549,11 +566,9 @@ class CalibrationResult:
         (else the best segment's)."""
         if not self.identifiability:
             return None
-        at = self.overall
-        for seg in self.identifiability:
-            if at is not None and seg["from"] <= at <= seg["to"]:
-                return seg["smallest_resolvable_change"]
-        return min(seg["smallest_resolvable_change"] for seg in self.identifiability)
+        if self.overall is None:
+            return min(seg["smallest_resolvable_change"] for seg in self.identifiability)
+        return _segment_at(self.identifiability, self.overall)["smallest_resolvable_change"]
 
     def summary(self) -> dict:
         runs = {}
@@ -949,8 +964,9 @@ def _next_value(result: CalibrationResult, lo: float, hi: float) -> Optional[tup
         return None
     if result.overall is not None:
         at = result.overall
-        seg = next((g for g in segments if g["from"] <= at <= g["to"]), best)
-        why = f"the segment {seg['from']:g}-{seg['to']:g} holds the estimate {at:.3g}"
+        seg = _segment_at(segments, at)
+        why = (f"the segment {seg['from']:g}-{seg['to']:g} holds the estimate {at:.3g}" if seg["from"] <= at <= seg["to"]
+               else f"the estimate {at:.3g} lies beyond the bracket, next to the segment {seg['from']:g}-{seg['to']:g}")
     else:
         seg = best
         why = f"the steepest segment against the noise, {seg['from']:g}-{seg['to']:g}; nothing determines it yet"
@@ -963,6 +979,13 @@ def _next_value(result: CalibrationResult, lo: float, hi: float) -> Optional[tup
     if not lo <= value <= hi or value in result.values:
         return None
     return value, why
+
+
+def _segment_at(segments: list[dict], at: float) -> dict:
+    """The segment holding ``at``; beyond the bracket, its end segment on that side."""
+    if at <= segments[0]["from"]:
+        return segments[0]
+    return next((g for g in segments if g["from"] <= at <= g["to"]), segments[-1])
 
 
 _OVERALL_FLAGS = ("no measured quantity determines", "the combined value")

@@ -94,3 +94,37 @@ def test_simulated_measurement_round_trips(tmp_path):
     assert text.startswith("# SIMULATED")
     m = load_measured(path, "hopper")
     assert m["discharge_time_s"].value == 1.1 and m["heap_diameter_m"].uncertainty == 0.005
+
+
+def test_profile_gives_the_angle_of_repose(tmp_path):
+    from chutecli.calibrate.measured import PROFILE_ANGLE_FLOOR_DEG, load_measured, with_profile
+
+    path = tmp_path / "p.csv"
+    # a 20 deg cone, 50 mm either side, a flat top of 10 mm: exact, so the floor is the uncertainty
+    rows = [(x / 1000, min(0.05 * 0.36397, (0.05 - abs(x) / 1000) * 0.36397)) for x in range(-50, 51, 2)]
+    path.write_text("# edge points\nx_m,z_m\n" + "".join(f"{x:g},{z:.9g}\n" for x, z in rows))
+    csv = tmp_path / "m.csv"
+    csv.write_text("quantity,value,uncertainty\nheap_height_m,0.02,0.002\n")
+    m = with_profile(load_measured(csv, "slump"), path)
+    assert m["angle_of_repose_deg"].value == pytest.approx(20.0, abs=1e-3)
+    assert m["angle_of_repose_deg"].uncertainty == PROFILE_ANGLE_FLOOR_DEG and "51 edge points" in m.notes["profile"]
+    twice = tmp_path / "twice.csv"
+    twice.write_text("quantity,value,uncertainty\nangle_of_repose_deg,20,1\n")
+    with pytest.raises(CaseError, match="given in"):
+        with_profile(load_measured(twice, "slump"), path)
+
+
+@pytest.mark.parametrize("text, where, words", [
+    ("x,z\n0,0\n", "line 1", "expected the header x_m,z_m"),
+    ("x_m,z_m\n0,abc\n", "line 2", "expected two numbers"),
+    ("x_m,z_m\n0,-0.01\n", "line 2", "z_m >= 0"),
+    ("x_m,z_m\n0,0.02\n0.01,0.01\n", "", "give no angle of repose"),
+])
+def test_bad_profile_is_one_line_naming_the_line(tmp_path, text, where, words):
+    from chutecli.calibrate.measured import load_profile
+
+    path = tmp_path / "p.csv"
+    path.write_text(text)
+    with pytest.raises(CaseError) as info:
+        load_profile(path)
+    assert info.value.key == where and words in info.value.message

@@ -207,6 +207,14 @@ def test_local_fit_crossings_ambiguity_and_extrapolation():
     assert fit.crossings(0.21) == pytest.approx([0.21 / 0.928, 0.25 + 0.022 / 0.116])
     q = analyse_quantity("heap_diameter_m", 0.21, 0.005, [0, 0.25, 0.5], [0.0, 0.232, 0.203])
     assert not q.determinable and "uniquely" in q.note and len(q.ambiguous) == 2
+    # one crossing, but the falling branch comes within the uncertainty (0.2055 vs 0.2028 ± 0.005):
+    # still ambiguous - the recovery study's slump at 0.4 (docs/calibration.md#recovery)
+    q = analyse_quantity("heap_diameter_m", 0.2028, 0.005, [0, 0.125, 0.25, 0.5], [0.0, 0.2168, 0.2144, 0.2055])
+    assert len(fit_response([0, 0.125, 0.25, 0.5], [0.0, 0.2168, 0.2144, 0.2055]).crossings(0.2028)) == 1
+    assert not q.determinable and len(q.ambiguous) == 2 and q.ambiguous[1] > 0.4
+    # a monotone response: one stretch, determinable
+    q = analyse_quantity("heap_height_m", 0.03, 0.0025, [0, 0.25, 0.5], [0.0, 0.0308, 0.0346])
+    assert q.determinable and q.ambiguous == []
     p, inside = solve_parameter(fit_response([0, 0.25, 0.5], [1.0, 2.0, 4.0]), 5.0)
     assert not inside and p == pytest.approx(0.5 + 1.0 / 8.0)  # the upper segment extended
     # beyond a peak inside the bracket (the diameter of a slump): no value gives it
@@ -251,3 +259,13 @@ def test_resolvable_change_per_segment():
     assert segs[0]["smallest_resolvable_change"] == pytest.approx(k / math.hypot(0.02 / 0.001, 0.1 / 0.005))
     assert segs[1]["smallest_resolvable_change"] == pytest.approx(k / (0.1 / 0.005))
     assert segs[1]["by_quantity"]["heap_height_m"] == math.inf
+
+
+def test_an_estimate_beyond_the_bracket_belongs_to_its_end_segment():
+    """Refining and the resolvable change take the end segment next to an estimate that
+    lies beyond the bracket (not the best segment elsewhere)."""
+    from chutecli.calibrate.procedure import _segment_at
+
+    segs = [{"from": 0, "to": 0.25}, {"from": 0.25, "to": 0.5}]
+    assert _segment_at(segs, 0.53) is segs[1] and _segment_at(segs, -0.1) is segs[0]
+    assert _segment_at(segs, 0.1) is segs[0] and _segment_at(segs, 0.3) is segs[1]
