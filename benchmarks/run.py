@@ -91,6 +91,16 @@ def main() -> None:
     t = best_of(lambda: predict_flow(case))
     print(f"Roberts hood-to-spoon analysis (computed entries, spoon position B):      {1000 * t:.1f} ms")
 
+    print("\nchute design (one run each; CPU time is the figure on a shared machine):")
+    from chutecli.design.search import design_transfer
+
+    for brief in ("uow_rig.yaml", "iron_ore_1200mm.yaml"):
+        case = load_case(ROOT / "cases" / "design" / brief)
+        cpu, wall = time.process_time(), time.perf_counter()
+        result = design_transfer(case)
+        print(f"  {brief:22s} {time.process_time() - cpu:6.1f} s CPU, {time.perf_counter() - wall:6.1f} s wall, "
+              f"{result.evaluations} designs, every rule kept: {result.chosen.feasible}")
+
     print("\nDEM (real LIGGGHTS runs of the smoke case; a few minutes):")
     from benchmarks.dem_bench import main as dem_main
 

@@ -81,7 +81,8 @@ def design(case: Path, out: Path, verify_dem: bool, n_procs: int, liggghts: str 
                        f"spoon exit {row['dem_exit_mps']:.2f} ± {row['dem_exit_half_interval_mps']:.2f} m/s against "
                        f"Roberts {row['roberts_exit_mps']:.2f}; belt speed rule "
                        f"{'ok' if row['dem_exit_vs_belt_speed_ok'] else 'BROKEN'}, "
-                       f"{'no stall' if row['dem_no_stall'] else 'STALL or build-up'}")
+                       f"{'no stall' if row['dem_no_stall'] else 'STALL'}, "
+                       f"{100 * row['spilled_share']:.1f} % of the mass spilled")
     if problem is not None:
         raise DesignInfeasible(f"{problem}; the best compromise is in {out}"
                                + ("; --verify-dem not run" if profile is not None else ""))
@@ -94,12 +95,20 @@ def _verify(result, folder: Path, profile):
     from chutecli.analysis.dem_tables import read_dem_results
     from chutecli.dem.run import run_dem
     from chutecli.design.verify import verify_with_dem
+    from chutecli.errors import EngineError
     from chutecli.io import write_csv
     from chutecli.report.outputs import write_dem_outputs
 
     def run(case, directory):
         run_dem(case, directory, profile)
-        write_dem_outputs(reduce_run(directory))
+        try:
+            reduced = reduce_run(directory)
+        except EngineError as exc:
+            # a short verification run may not level off by the reduction's test: read its second half,
+            # as `chute dem analyse --steady-from` would (the tables' summary.json carries the warning)
+            click.echo(f"warning: {exc}; reading from {case.dem.duration_s / 2:g} s instead", err=True)
+            reduced = reduce_run(directory, steady_from_s=case.dem.duration_s / 2)
+        write_dem_outputs(reduced)
 
     table = verify_with_dem(result, folder, run, read_dem_results, say=lambda s: click.echo(s, err=True))
     write_csv(folder / "dem_checks.csv", table)

@@ -24,7 +24,7 @@ import numpy as np
 
 from chutecli.geometry.arcs import arc_theta, first_impact
 from chutecli.predict.transfer import Path2D
-from chutecli.spec.model import Case, Hood, Spoon
+from chutecli.spec.model import Case, Converging, Hood, Spoon
 
 #: Arc kept beyond the highest (hood) or lowest (spoon) centroid impact of the envelope [deg]:
 #: the burden is thicker than its centroid line; 10 deg of a 1 m arc is 175 mm.
@@ -99,9 +99,11 @@ def hood_on(state, alpha_deg: float, radius_m: float, theta_end_deg: float, widt
 
 
 def spoon_on(state, alpha_deg: float, radius_m: float, span_deg: float, width_m: float, liner: str,
-             exit_straight_m: float = 0.0, belt_inclination_deg: float = 0.0) -> Spoon:
+             exit_straight_m: float = 0.0, belt_inclination_deg: float = 0.0,
+             converging: Optional[tuple[float, float]] = None) -> Spoon:
     """A spoon met by a stream in ``state`` at incidence ``alpha_deg``, ``span_deg`` of arc after the impact.
 
+    ``converging``: (share of the arc where a linear taper starts, exit width [m]).
     The arc ends at the latest where its direction is the receiving belt's (θ = 90 deg plus the
     belt's inclination): a spoon that throws the stream upwards only drops it from higher up.
     """
@@ -110,9 +112,14 @@ def spoon_on(state, alpha_deg: float, radius_m: float, span_deg: float, width_m:
     last = 90.0 + belt_inclination_deg
     theta = float(np.clip(theta, ARC_ANGLE_RANGE[0] + 1.0, last - 2.0))
     end = min(theta + span_deg, last)
-    return Spoon(centre_m=_centre(x, z, theta, radius_m, -1.0), radius_m=float(radius_m),
-                 theta_start_deg=round(max(theta - START_MARGIN_DEG, ARC_ANGLE_RANGE[0]), 2),
-                 theta_end_deg=round(end, 2), width_m=width_m, liner=liner, exit_straight_m=float(exit_straight_m))
+    start = round(max(theta - START_MARGIN_DEG, ARC_ANGLE_RANGE[0]), 2)
+    end = round(end, 2)
+    taper = None
+    if converging is not None:  # (share of the arc where it starts, exit width)
+        taper = Converging(from_theta_deg=start + converging[0] * (end - start), exit_width_m=converging[1])
+    return Spoon(centre_m=_centre(x, z, theta, radius_m, -1.0), radius_m=float(radius_m), theta_start_deg=start,
+                 theta_end_deg=end, width_m=width_m, liner=liner, exit_straight_m=float(exit_straight_m),
+                 converging=taper)
 
 
 def _circle_crossings(kind: str, centre, radius_m: float, path: Path2D) -> tuple[Optional[float], Optional[float]]:
@@ -153,7 +160,13 @@ def widen_to_catch(kind: str, arc, paths: list[Path2D]):
         ok = arc.theta_end_deg - start >= 2.0 and start < min(impacts)
     if not ok:
         return None
-    out = arc.model_copy(update={"theta_start_deg": float(start)})
+    update = {"theta_start_deg": float(start)}
+    taper = getattr(arc, "converging", None)
+    if taper is not None:  # the taper keeps its share of the arc as the start moves
+        share = (taper.from_theta_deg - arc.theta_start_deg) / (arc.theta_end_deg - arc.theta_start_deg)
+        update["converging"] = taper.model_copy(
+            update={"from_theta_deg": float(start + share * (arc.theta_end_deg - start))})
+    out = arc.model_copy(update=update)
     span = (out.theta_start_deg, out.theta_end_deg)
     if not all(first_impact(kind, out.centre_m, out.radius_m, span, p.x_m, p.z_m).found for p in paths):
         return None

@@ -126,7 +126,10 @@ def designed_case_text(result: DesignResult) -> str:
         f"{_worst_text(e, 'spoon_thin_stream')}\n"
         f"  liner: {s.liner}                   # design.spoon.liner\n"
         + (f"  exit_straight_m: {_fmt(s.exit_straight_m)}          # searched in [0, {ds.exit_straight_max_m:g}]\n"
-           if s.exit_straight_m > 0 else ""))
+           if s.exit_straight_m > 0 else "")
+        + (f"  converging: {{from_theta_deg: {_fmt(s.converging.from_theta_deg)}, exit_width_m: "
+           f"{_fmt(s.converging.exit_width_m)}}}   # design.spoon.converging_*: "
+           f"{100 * ds.converging_from_share:g} % along the arc\n" if s.converging is not None else ""))
     return head + text + "".join(blocks)
 
 

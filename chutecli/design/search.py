@@ -302,13 +302,14 @@ def design_transfer(brief: Case, say: Callable[[str], None] = lambda s: None) ->
     if ds.exit_straight_max_m > 0:
         bounds.append((0.0, ds.exit_straight_max_m))
     cache_s: dict = {}
+    taper = (ds.converging_from_share, ds.converging_exit_width_m) if ds.converging_exit_width_m is not None else None
 
     def spoon_eval(x):
         key = tuple(np.round(x, 6))
         if key not in cache_s:
             try:
                 s = spoon_on(point_on(nominal_fall, x[0], FLIGHT_DT_S), x[1], x[2], x[3], ds.width_m, ds.liner,
-                             x[4] if len(x) > 4 else 0.0, brief.receiving_conveyor.inclination_deg)
+                             x[4] if len(x) > 4 else 0.0, brief.receiving_conveyor.inclination_deg, taper)
                 s = widen_to_catch("spoon", s, falls)
             except ValueError:
                 s = None

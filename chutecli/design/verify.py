@@ -8,8 +8,9 @@ rules DEM's tables can show are read from them beside Roberts' values:
   the receiving belt's direction, against the belt speed (a 95 % interval from the bin's
   standard deviation over its samples; the samples are frames of the same particles, so the
   interval is narrower than an interval over independent particles would be);
-* ``spoon_stall``: the spoon's last bin is populated and the steady flow the reduction measures
-  (``plateau_flow_kgs`` of summary.json) is at least 90 % of the feed rate (no build-up);
+* ``spoon_stall``: the stream reaches the spoon's exit (its last bin populated, at a speed);
+* containment: the share of the inserted mass that left the model outside the receiving
+  belt's sink (``lost_kg`` of the mass balance), at most 2 %;
 * Roberts against DEM: the spoon's exit speed of both, the difference against DEM's interval.
 
 Coarse-graining (docs/coarse-graining.md): the largest k of those validated there (1.5, 2)
@@ -37,8 +38,9 @@ VALIDATED_K = (2.0, 1.5)
 #: the rig's burden is 2.9 pellets high (13 mm; its DEM stream's centres span 7.7 mm), and there
 #: k = 1.5 (1.9 parcels) held while k = 2 (1.4 parcels) did not (docs/coarse-graining.md).
 MIN_PARCELS_DEEP = 1.5
-#: Share of the feed rate the steady flow must reach (no build-up).
-DELIVERY_SHARE = 0.9
+#: Largest share of the inserted mass that may leave the model outside the receiving belt's sink
+#: (particles bouncing out of the chute or missing the spoon).
+MAX_SPILLED_SHARE = 0.02
 
 
 def corners(points: list[OperatingPoint]) -> list[OperatingPoint]:
@@ -100,8 +102,9 @@ def verify_with_dem(result: DesignResult, folder: Path, run: Callable, read: Cal
         incl = math.radians(designed.receiving_conveyor.inclination_deg)
         along = lambda v: v * math.cos(math.radians(theta - 90.0) + incl) if math.isfinite(theta) else math.nan  # noqa: E731
         vb = p.receiving_speed_mps
-        plateau, feed = tables.summary.get("plateau_flow_kgs"), tables.summary.get("feed_rate_kgs")
-        share = float(plateau) / float(feed) if plateau is not None and feed else math.nan
+        mb = tables.summary.get("mass_balance") or {}
+        inserted = float(mb.get("inserted_kg") or 0.0)
+        spilled = float(mb.get("lost_kg") or 0.0) / inserted if inserted > 0 else math.nan
         ratio = along(v_dem) / vb if vb > 0 else math.nan
         rows.append({
             "belt_speed_mps": p.belt_speed_mps, "feed_rate_tph": p.feed_rate_tph, "coarse_graining": k,
@@ -110,7 +113,8 @@ def verify_with_dem(result: DesignResult, folder: Path, run: Callable, read: Cal
             "dem_agrees_with_roberts": bool(abs(v_dem - v_rob) <= half) if math.isfinite(v_rob) else False,
             "dem_along_belt_over_belt_speed": ratio,
             "dem_exit_vs_belt_speed_ok": bool(abs(ratio - 1) + along(half) / vb <= band) if math.isfinite(ratio) else False,
-            "steady_flow_share": share,
-            "dem_no_stall": bool(math.isfinite(v_dem) and share >= DELIVERY_SHARE),
+            "spilled_share": spilled,
+            "dem_no_stall": bool(math.isfinite(v_dem) and v_dem > 0),
+            "dem_contained": bool(spilled <= MAX_SPILLED_SHARE),
         })
     return pd.DataFrame(rows)

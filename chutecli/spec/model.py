@@ -595,11 +595,17 @@ class DesignSurface(_Section):
     theta_end_deg: ArcAngle = 0.0
     #: Spoon only: longest straight run tangent to its exit chute may add [m] (0: none).
     exit_straight_max_m: bounded(0, 20, "straight exit section [m]") = 0.0
+    #: Spoon only: narrow the spoon linearly to this width at its exit (the rig's Figure 13); default: no taper.
+    converging_exit_width_m: Optional[SurfaceWidth] = None
+    #: Spoon only: where the taper starts, as a share of the arc from its start to its exit.
+    converging_from_share: bounded(0, 1, "a share of the spoon's arc", hi_open=True) = 0.6
 
     @model_validator(mode="after")
     def _radii(self) -> "DesignSurface":
         if self.radius_min_m > self.radius_max_m:
             raise ValueError("radius_min_m must not exceed radius_max_m")
+        if self.converging_exit_width_m is not None and self.converging_exit_width_m > self.width_m:
+            raise ValueError("converging_exit_width_m must not exceed width_m")
         return self
 
 
