@@ -39,7 +39,7 @@ def design(case: Path, out: Path, verify_dem: bool, n_procs: int, liggghts: str 
     Example: chute design cases/design/uow_rig.yaml --out out/design
     """
     from chutecli.design.outputs import write_design_outputs
-    from chutecli.design.search import DesignInfeasible, design_transfer, infeasible_message
+    from chutecli.design.search import DesignInfeasible, design_transfer, infeasible_message, where
     from chutecli.errors import CaseError
     from chutecli.spec.loader import load_case
 
@@ -74,7 +74,7 @@ def design(case: Path, out: Path, verify_dem: bool, n_procs: int, liggghts: str 
     click.echo(f"  spoon: centre ({s.centre_m[0]:g}, {s.centre_m[1]:g}) m, R {s.radius_m:g} m, "
                f"{s.theta_start_deg:g} -> {s.theta_end_deg:g} deg")
     for rule, (r, p) in e.worst().items():
-        click.echo(f"  {rule}: {'ok' if r.ok else 'BROKEN'} - worst {r.value:.3g} (limit {r.limit:.3g}) at {p.label}")
+        click.echo(f"  {rule}: {'ok' if r.ok else 'BROKEN'} - worst {r.value:.3g} (limit {r.limit:.3g}) {where(rule, p)}")
     if verified is not None:
         for row in verified.to_dict("records"):
             click.echo(f"  DEM at {row['belt_speed_mps']:g} m/s, {row['feed_rate_tph']:g} t/h (k = {row['coarse_graining']:g}): "

@@ -17,7 +17,7 @@ import yaml
 
 from chutecli import __version__
 from chutecli.design.layout import nominal_point
-from chutecli.design.search import DesignResult, Evaluation, dominated
+from chutecli.design.search import DesignResult, Evaluation, dominated, where
 from chutecli.errors import CaseError
 from chutecli.io import atomic_write, write_csv, write_json, write_text
 from chutecli.spec.files import read_text
@@ -66,7 +66,7 @@ def _worst_text(e: Evaluation, rule: str) -> str:
     if w is None:
         return "not read"
     r, p = w
-    return f"worst {r.value:.3g} against {r.limit:.3g} at {p.label}"
+    return f"worst {r.value:.3g} against {r.limit:.3g} {where(rule, p)}"
 
 
 def _fmt(v: float) -> str:
@@ -105,7 +105,8 @@ def designed_case_text(result: DesignResult) -> str:
             f"{_worst_text(e, 'hood_impact_angle')})\n"
             f"  radius_m: {_fmt(h.radius_m)}                  # searched in [{dh.radius_min_m:g}, {dh.radius_max_m:g}]; "
             f"hood_contact (v^2 >= g R sin theta): {_worst_text(e, 'hood_contact')}\n"
-            f"  theta_start_deg: {_fmt(h.theta_start_deg)}          # up to 10 deg above the envelope's highest impact, not behind a stream's entry\n"
+            f"  theta_start_deg: {_fmt(h.theta_start_deg)}          # up to 10 deg above the envelope's highest impact, not behind a stream's entry; "
+            f"clears_burden: {_worst_text(e, 'clears_burden')} m\n"
             f"  theta_end_deg: {_fmt(h.theta_end_deg)}              # design.hood.theta_end_deg\n"
             f"  width_m: {_fmt(h.width_m)}                    # design.hood.width_m; hood_thin_stream: "
             f"{_worst_text(e, 'hood_thin_stream')}\n"
@@ -148,10 +149,12 @@ def checks_table(result: DesignResult) -> pd.DataFrame:
             for r in readings:
                 rows.append({**base, "rule": r.rule, "value": r.value, "limit": r.limit, "margin": r.margin,
                              "ok": r.ok, "note": ""})
-        if e.space is not None:
-            rows.append({"geometry": geometry, "belt_speed_mps": math.nan, "feed_rate_tph": math.nan,
-                         "receiving_speed_mps": math.nan, "rule": "fits_space", "value": e.space.value,
-                         "limit": 0.0, "margin": e.space.margin, "ok": e.space.ok, "note": "all operating points"})
+        for whole in (e.space, e.clearance):
+            if whole is not None and math.isfinite(whole.value):
+                rows.append({"geometry": geometry, "belt_speed_mps": math.nan, "feed_rate_tph": math.nan,
+                             "receiving_speed_mps": math.nan, "rule": whole.rule, "value": whole.value,
+                             "limit": whole.limit, "margin": whole.margin, "ok": whole.ok,
+                             "note": "all operating points"})
     return pd.DataFrame(rows)
 
 
@@ -165,7 +168,7 @@ def side_by_side(result: DesignResult) -> pd.DataFrame:
             rows.setdefault(rule, {"rule": rule, "limit": r.limit})
             rows[rule][f"{geometry}_worst"] = r.value
             rows[rule][f"{geometry}_ok"] = r.ok
-            rows[rule][f"{geometry}_at"] = p.label
+            rows[rule][f"{geometry}_at"] = where(rule, p)
         if any(e.failures):
             rows.setdefault("stream_path", {"rule": "stream_path", "limit": math.nan})
             rows["stream_path"][f"{geometry}_ok"] = False

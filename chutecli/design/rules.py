@@ -203,8 +203,25 @@ def fits_space(case: Case) -> Reading:
     return Reading("fits_space", worst, 0.0, worst / 0.1)  # scale: 100 mm
 
 
+def clears_burden(case: Case, burden_height_m: float) -> Reading:
+    """How far the hood stays clear of the pulley and the burden on it [m] (negative: it cuts into them).
+
+    The hood's start reaches back over the pulley to catch the upper stream; it must stay outside the
+    circle of the belt's radius plus the envelope's deepest burden (``burden_height_m``), so it neither
+    scrapes the burden nor the belt on the pulley.
+    """
+    if case.hood is None:
+        return Reading("clears_burden", math.inf, 0.0, math.inf)
+    arc = case.hood
+    theta = np.linspace(arc.theta_start_deg, arc.theta_end_deg, 121)
+    pts = np.array([arc.point(t) for t in theta])
+    clearance = float(np.min(np.hypot(pts[:, 0], pts[:, 1]))) - (case.feed_conveyor.belt_radius_m + burden_height_m)
+    return Reading("clears_burden", clearance, 0.0, clearance / 0.05)  # scale: 50 mm
+
+
 #: Besides :data:`RULES`: the box, and a stream that reaches every surface and the belt at all.
 GEOMETRY_RULES = {
+    "clears_burden": "the hood stays outside the pulley's belt and the envelope's deepest burden on it [m]; chute's",
     "fits_space": "hood and spoon inside design.space, the spoon's exit above the receiving belt [m]; the designer's",
     "stream_path": "the stream meets the hood, the spoon and the belt (chute flow computes every zone)",
 }

@@ -26,7 +26,7 @@ import numpy as np
 from scipy.optimize import differential_evolution, minimize
 
 from chutecli.errors import CaseError, ChuteError
-from chutecli.predict.trajectory import material_terminal_velocity, stream_launch
+from chutecli.predict.trajectory import burden, material_terminal_velocity, stream_launch
 from chutecli.predict.transfer import FLIGHT_DT_S, TransferFlow, exit_state, free_flight, predict_flow
 from chutecli.design.layout import (
     OperatingPoint,
@@ -39,7 +39,7 @@ from chutecli.design.layout import (
     spoon_on,
     widen_to_catch,
 )
-from chutecli.design.rules import RULES, Reading, fits_space, read_rules
+from chutecli.design.rules import GEOMETRY_RULES, RULES, Reading, clears_burden, fits_space, read_rules
 from chutecli.spec.model import Case
 
 #: Cost per unit of normalised margin broken: far above any objective term (each is O(1)).
@@ -72,6 +72,7 @@ class Evaluation:
     readings: list[list[Reading]]
     failures: list[str]  # per point: why the stream does not get through ("" when it does)
     space: Optional[Reading] = None
+    clearance: Optional[Reading] = None
 
     def worst(self) -> dict[str, tuple[Reading, OperatingPoint]]:
         """Each rule's smallest margin over the envelope, with the point it occurs at."""
@@ -80,8 +81,9 @@ class Evaluation:
             for r in readings:
                 if r.rule not in out or r.margin < out[r.rule][0].margin:
                     out[r.rule] = (r, point)
-        if self.space is not None:
-            out["fits_space"] = (self.space, self.points[0])
+        for whole in (self.space, self.clearance):  # geometry: the same at every point
+            if whole is not None and math.isfinite(whole.value):
+                out[whole.rule] = (whole, self.points[0])
         return out
 
     @property
@@ -110,8 +112,13 @@ class Evaluation:
             sense = rule.sense if rule else ">="
             excess = abs(r.value - r.limit)
             lines.append(f"{r.rule} {r.value:.3g}{unit} against {sense} {r.limit:.3g}{unit} "
-                         f"(missed by {excess:.3g}{unit}) at {p.label}")
+                         f"(missed by {excess:.3g}{unit}) {where(r.rule, p)}")
         return lines
+
+
+def where(rule: str, point: OperatingPoint) -> str:
+    """Where a rule's worst value occurs: an operating point, or the geometry (the same at every point)."""
+    return "for the geometry" if rule in GEOMETRY_RULES else f"at {point.label}"
 
 
 @dataclass
@@ -182,8 +189,9 @@ def evaluate(brief: Case, hood, spoon, points: list[OperatingPoint],
         readings.append(read_rules(flow, rule_names) if flow is not None else [])
     if counter is not None:
         counter.n += 1
-    space = fits_space(brief.model_copy(update={"hood": hood, "spoon": spoon}))
-    return Evaluation(hood, spoon, points, flows, readings, failures, space)
+    placed = brief.model_copy(update={"hood": hood, "spoon": spoon})
+    deepest = max(burden(case_at(brief, p)).height_m for p in points)
+    return Evaluation(hood, spoon, points, flows, readings, failures, fits_space(placed), clears_burden(placed, deepest))
 
 
 def _loadable(brief: Case, arc) -> bool:
