@@ -17,12 +17,18 @@ $(STAMP): pyproject.toml
 	$(BIN)/pip install --quiet -e '.[test,docs]'
 	touch $(STAMP)
 
-# LIGGGHTS (the DEM engine) and Chromium (the report's browser test) come from
-# Debian's packages; root installs them once.
+# LIGGGHTS (the DEM engine), Chromium (the report's browser test) and EGL with Mesa's
+# software rasteriser (VTK's off-screen rendering of the 3-D views, no display needed)
+# come from Debian's packages; root installs them once.
+EGL_PACKAGES := libegl1 libegl-mesa0 libgl1-mesa-dri
+
 system-deps:
 	@missing=""; \
 	command -v liggghts >/dev/null 2>&1 || missing="$$missing liggghts liggghts-doc"; \
 	command -v chromium >/dev/null 2>&1 || missing="$$missing chromium"; \
+	for p in $(EGL_PACKAGES); do \
+	  dpkg-query -W -f='$${Status}' $$p 2>/dev/null | grep -q "ok installed" || missing="$$missing $$p"; \
+	done; \
 	if [ -n "$$missing" ]; then \
 	  echo "installing from Debian's packages:$$missing (a few minutes, once)"; \
 	  apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq $$missing >/dev/null; \

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+import os
 import shutil
 from pathlib import Path
 
@@ -12,6 +13,10 @@ import yaml
 ROOT = Path(__file__).resolve().parents[1]
 CASES = ROOT / "cases"
 HOOD_5TPH = CASES / "uow_hood_2mps_5tph.yaml"
+
+# The report's off-screen 3-D views cost seconds of CPU each: compare and diagnose draw them
+# in the tests that test them (tests/report/test_browser.py passes --views), not in every other.
+os.environ.setdefault("CHUTE_VIEWS", "0")
 
 
 @pytest.fixture

@@ -34,7 +34,7 @@ import numpy as np
 import pandas as pd
 
 from chutecli.dem.dumps import DumpFrame
-from chutecli.geometry.mesh import read_stl_ascii
+from chutecli.geometry.mesh import read_stl
 
 #: Particles with their centre this many parcel diameters above the belt's surface, or less, are on it.
 LAYER_DIAMETERS = 3.0
@@ -64,7 +64,7 @@ class BeltFrame:
     @classmethod
     def from_stl(cls, path: str | Path, speed_mps: float) -> "BeltFrame":
         """The belt from its STL strip (``chutecli.geometry.transfer``: extruded across y, normals up)."""
-        tri = read_stl_ascii(path).triangles.reshape(-1, 3)
+        tri = read_stl(path).triangles.reshape(-1, 3)
         x_lo, x_hi = tri[:, 0].min(), tri[:, 0].max()
         start = tri[np.isclose(tri[:, 0], x_lo)].mean(axis=0)
         end = tri[np.isclose(tri[:, 0], x_hi)].mean(axis=0)

@@ -196,6 +196,29 @@ def _zone_layer(frame: DumpFrame, arc: dict, kind: str, layer_m: float):
     return theta, layer, inside, r
 
 
+def particle_zones(frame: DumpFrame, manifest: RunManifest) -> tuple[np.ndarray, np.ndarray]:
+    """Per particle of ``frame``: its liner zone (:data:`chutecli.paraview.ZONE_CODES`: 0
+    elsewhere, 1 hood, 2 spoon) and whether it is in the liner layer the velocity tables
+    sample (the run's default layer depth), as the reduction classifies it."""
+    from chutecli.paraview import ZONE_CODES
+
+    lengths, arcs = _lengths_and_arcs(manifest)
+    zone = np.zeros(frame.n_atoms, dtype=np.int32)
+    layer = np.zeros(frame.n_atoms, dtype=np.int32)
+    for kind, (_, in_layer, inside, _) in _zones(frame, arcs, lengths.layer_m).items():
+        zone[inside & (zone == 0)] = ZONE_CODES[kind]
+        layer[in_layer] = 1
+    return zone, layer
+
+
+def _lengths_and_arcs(manifest: RunManifest) -> tuple[AnalysisLengths, dict[str, dict]]:
+    """The run's analysis lengths and its arcs (as the zone tests take them)."""
+    d_parcel = float(max(manifest.particle_diameters_m))
+    # runs recorded before coarse-graining have no physical diameters: their parcels are the particles
+    lengths = analysis_lengths(float(max(manifest.physical_particle_diameters_m or [d_parcel])), d_parcel)
+    return lengths, {kind: arc.model_dump() for kind, arc in manifest.arcs.items()}
+
+
 def _zones(frame: DumpFrame, arcs: dict, layer_m: float) -> dict[str, tuple]:
     """Per arc, :func:`_zone_layer` of a frame (θ, layer, inside, r), computed once per frame."""
     return {kind: _zone_layer(frame, arc, kind, layer_m) for kind, arc in arcs.items()}
@@ -432,10 +455,7 @@ def _run_frame(directory: Path) -> _RunFrame:
     manifest = read_manifest(directory, kind="transfer")
     if manifest.status == "failed":
         raise RunError(directory / "run.json", f"the run failed ({manifest.failure}): nothing to analyse")
-    d_parcel = float(max(manifest.particle_diameters_m))
-    # runs recorded before coarse-graining have no physical diameters: their parcels are the particles
-    lengths = analysis_lengths(float(max(manifest.physical_particle_diameters_m or [d_parcel])), d_parcel)
-    arcs = {kind: arc.model_dump() for kind, arc in manifest.arcs.items()}
+    lengths, arcs = _lengths_and_arcs(manifest)
     beta = math.radians(manifest.inclination_deg)
     return _RunFrame(directory=directory, manifest=manifest, timestep_s=manifest.timestep_s, lengths=lengths,
                      arcs=arcs, sections=list(arcs) or ["level"],
@@ -619,23 +639,3 @@ def _ints(parts: list) -> np.ndarray:
 
 def _floats(parts: list) -> np.ndarray:
     return np.concatenate(parts).astype(float) if parts else np.array([], dtype=float)
-
-
-def write_particles_vtk(frame: DumpFrame, path: Path) -> Path:
-    """One dump frame as a legacy VTK point cloud (positions, velocity, radius, type)."""
-    n = frame.n_atoms
-    pts = np.column_stack([frame["x"], frame["y"], frame["z"]]) if n else np.empty((0, 3))
-    vel = np.column_stack([frame["vx"], frame["vy"], frame["vz"]]) if n else np.empty((0, 3))
-    with open(path, "w") as fh:
-        fh.write("# vtk DataFile Version 3.0\nchute DEM particles\nASCII\nDATASET POLYDATA\n")
-        fh.write(f"POINTS {n} double\n")
-        np.savetxt(fh, pts, fmt="%.7g")
-        fh.write(f"VERTICES {n} {2 * n}\n")
-        np.savetxt(fh, np.column_stack([np.ones(n, int), np.arange(n)]), fmt="%d")
-        fh.write(f"POINT_DATA {n}\nVECTORS velocity double\n")
-        np.savetxt(fh, vel, fmt="%.7g")
-        for name in ("radius", "type", "id"):
-            if name in frame.columns:
-                fh.write(f"SCALARS {name} double 1\nLOOKUP_TABLE default\n")
-                np.savetxt(fh, frame[name], fmt="%.7g")
-    return path

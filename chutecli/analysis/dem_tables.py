@@ -3,8 +3,8 @@
 A result directory holds ``dem_velocity.csv`` (velocity by angle per zone),
 ``dem_trajectory.csv`` (the free stream's envelope), ``summary.json`` (steady window,
 mass balance) and ``run.json`` (the run's manifest); optionally ``dumps/*.dump`` and
-``particles/*.vtk``, from which the last frame's particle positions are read for the
-report's sketch.
+the steady frames ``particles.pvd`` / ``particles/*.vtu``, from which the last frame's
+particles are read for the report's drawings.
 """
 
 from __future__ import annotations
@@ -102,43 +102,58 @@ def read_dem_results(directory: str | Path) -> DemTables:
     return DemTables(d, tables, envelope, summary, manifest)
 
 
-def _read_vtk_points(path: Path) -> np.ndarray:
-    """The POINTS of a particle VTK file (as :func:`chutecli.analysis.dem_reduce.write_particles_vtk` writes it)."""
-    try:
-        lines = path.read_text(encoding="utf-8").splitlines()
-    except UnicodeDecodeError:
-        raise RunError(path, "not a particle VTK file: not UTF-8 text") from None
-    for i, line in enumerate(lines):
-        m = re.match(r"POINTS\s+(\d+)", line)
-        if m:
-            n = int(m.group(1))
-            try:
-                values = np.array(" ".join(lines[i + 1:i + 1 + n]).split(), dtype=float)
-            except ValueError:
-                raise RunError(path, "a point is not three numbers", line=i + 2) from None
-            if values.size != 3 * n or not np.isfinite(values).all():
-                raise RunError(path, f"POINTS {n}: expected {n} rows of three finite numbers", line=i + 1)
-            return values.reshape(-1, 3)
-    raise RunError(path, "not a particle VTK file: no POINTS")
+@dataclass(frozen=True)
+class ParticleFrame:
+    """One frame of a run's particles: positions and velocities ``(n, 3)`` [m], [m/s], and where it came from."""
+
+    points_m: np.ndarray
+    velocity_mps: np.ndarray
+    source: str
+
+    @property
+    def speed_mps(self) -> np.ndarray:
+        return np.linalg.norm(self.velocity_mps, axis=1)
 
 
-def last_particles(directory: str | Path, manifest: Optional["RunManifest"] = None
-                   ) -> Optional[tuple[np.ndarray, np.ndarray, str]]:
-    """x, z of the particles in the run's last dump (else its last particles/*.vtk), and the source.
+def _particle_series(d: Path, manifest: Optional["RunManifest"]) -> list[Path]:
+    """The run's particle VTU files in time order: as particles.pvd names them (the .pvd itself
+    checked against the manifest), else by the step in their names."""
+    from chutecli.paraview import PARTICLES_DIR, PARTICLES_SERIES, read_pvd
 
-    ``None`` when the directory holds neither.  A VTK file is read only when the run's
-    manifest (``manifest``, else the folder's ``run.json``) records it with its SHA-256,
-    like every table (:func:`chutecli.dem.manifest.check_tables`); the dumps are the
-    engine's own output, written in the run folder that is swapped in whole.
+    if (d / PARTICLES_SERIES).is_file():
+        _check_recorded(d, PARTICLES_SERIES, manifest)
+        try:
+            entries = read_pvd(d / PARTICLES_SERIES)
+        except ValueError as exc:
+            raise RunError(d / PARTICLES_SERIES, str(exc).split(": ", 1)[-1]) from None
+        return [Path(e["path"]) for e in sorted(entries, key=lambda e: float(e.get("timestep", 0.0)))]
+    return sorted((d / PARTICLES_DIR).glob("*.vtu"), key=lambda p: int((re.findall(r"\d+", p.stem) or ["-1"])[-1]))
+
+
+def _check_recorded(d: Path, name: str, manifest: Optional["RunManifest"]) -> None:
+    from chutecli.dem.manifest import check_tables, read_manifest
+
+    note = check_tables(d, manifest if manifest is not None else read_manifest(d), (name,))
+    if note:
+        log.info(note)
+
+
+def last_frame(directory: str | Path, manifest: Optional["RunManifest"] = None) -> Optional[ParticleFrame]:
+    """The particles of the run's last dump (else of its last steady frame, particles/*.vtu).
+
+    ``None`` when the directory holds neither.  A particle file (and the particles.pvd naming
+    it) is read only when the run's manifest (``manifest``, else the folder's ``run.json``)
+    records it with its SHA-256, like every table (:func:`chutecli.dem.manifest.check_tables`);
+    the dumps are the engine's own output, written in the run folder that is swapped in whole.
 
     Raises
     ------
     RunError
-        The last VTK file is not this run's (another run's, changed since, not recorded)
-        or not a particle VTK file.
+        The last particle file is not this run's (another run's, changed since, not
+        recorded) or not a particle VTU file.
     """
     from chutecli.dem.dumps import dump_files, read_dump
-    from chutecli.dem.manifest import check_tables, read_manifest
+    from chutecli.paraview import read_particles
 
     d = Path(directory)
     files = dump_files(d / "dumps") if (d / "dumps").is_dir() else []
@@ -146,12 +161,23 @@ def last_particles(directory: str | Path, manifest: Optional["RunManifest"] = No
         frames = read_dump(files[-1])
         if frames:
             f = frames[-1]
-            return f["x"], f["z"], f"{files[-1].name}, step {f.timestep}"
-    vtks = sorted((d / "particles").glob("*.vtk"), key=lambda p: int((re.findall(r"\d+", p.stem) or ["-1"])[-1]))
-    if vtks:
-        note = check_tables(d, manifest if manifest is not None else read_manifest(d), (f"particles/{vtks[-1].name}",))
-        if note:
-            log.info(note)
-        pts = _read_vtk_points(vtks[-1])
-        return pts[:, 0], pts[:, 2], vtks[-1].name
+            pts = np.column_stack([f["x"], f["y"], f["z"]])
+            vel = np.column_stack([f["vx"], f["vy"], f["vz"]])
+            return ParticleFrame(pts, vel, f"{files[-1].name}, step {f.timestep}")
+    series = _particle_series(d, manifest)
+    if series:
+        last = series[-1]
+        _check_recorded(d, last.relative_to(d).as_posix(), manifest)
+        pts, data = read_particles(last)
+        vel = data.get("velocity", np.zeros_like(pts))
+        return ParticleFrame(pts, np.asarray(vel, dtype=float).reshape(-1, 3), last.name)
     return None
+
+
+def last_particles(directory: str | Path, manifest: Optional["RunManifest"] = None
+                   ) -> Optional[tuple[np.ndarray, np.ndarray, str]]:
+    """x, z of the particles of :func:`last_frame`, and its source; ``None`` without a frame."""
+    frame = last_frame(directory, manifest)
+    if frame is None:
+        return None
+    return frame.points_m[:, 0], frame.points_m[:, 2], frame.source

@@ -15,6 +15,7 @@ from chutecli.cli.options import (
     liggghts_option,
     np_option,
     out_option,
+    views_option,
     overwrite_option,
     steady_from_option,
     timeout_option,
@@ -133,16 +134,16 @@ def dem() -> None:
 @overwrite_option
 @domain_errors
 def dem_render(case: Path, out: Path, n_procs: int, overwrite: bool) -> None:
-    """Write the meshes (STL), the LIGGGHTS deck and geometry.vtk for CASE, without running.
+    """Write the meshes (STL), the LIGGGHTS deck and geometry.pvd for CASE, without running.
 
-    geometry.vtk opens in ParaView and shows every surface of the model.
+    geometry.pvd opens in ParaView and shows every surface of the model, one block each.
     """
     from chutecli.dem.run import render_inputs
     from chutecli.spec.loader import load_case
 
     manifest = render_inputs(load_case(case), out, n_procs=n_procs, overwrite=overwrite)
     click.echo(f"deck {out / manifest.deck}: {manifest.n_steps} steps of {manifest.timestep_s:.3g} s; "
-               f"meshes in {out / 'meshes'}; geometry {out / 'geometry.vtk'}")
+               f"meshes in {out / 'meshes'}; geometry {out / 'geometry.pvd'}")
 
 
 @dem.command("run")
@@ -191,7 +192,8 @@ def dem_analyse(directory: Path, steady_from_s: float | None) -> None:
     """Reduce a run's dumps: velocity by angle, trajectory envelope, mass balance.
 
     Writes DIRECTORY/dem_velocity.csv, dem_trajectory.csv, summary.json and
-    particles/*.vtk (steady-state frames that ParaView opens), and records them in
+    particles.pvd with particles/*.vtu (the steady frames as a time series that ParaView
+    opens, particles coloured by speed, zone or layer), and records them in
     DIRECTORY/run.json as this run's tables. A damaged run folder (dumps cut short,
     columns missing, run.json unreadable) is one line naming the file and the line,
     exit status 3.
@@ -218,6 +220,32 @@ def _analyse(directory: Path, steady_from_s: float | None = None) -> None:
     click.echo(f"outputs in {directory}")
 
 
+@cli.command()
+@click.argument("run", type=click.Path(file_okay=False, exists=True, path_type=Path))
+@out_option()
+@overwrite_option
+@domain_errors
+def view(run: Path, out: Path, overwrite: bool) -> None:
+    """Draw the 3-D views of a run folder as PNG, off screen.
+
+    transfer_3d.png: the surfaces with Roberts' stream and the trajectory methods (from the
+    case.yaml the run keeps); dem_3d.png: the last DEM frame, particles coloured by speed;
+    liners_3d.png: the liner map, when the run has one (liners.vtu). ParaView opens the
+    run's geometry.pvd and particles.pvd for views of one's own.
+
+    Example: chute view out/smoke --out out/smoke_views
+    """
+    from chutecli.io import atomic_write
+    from chutecli.report.views import run_views
+
+    with output_folder(out, overwrite=overwrite) as folder:
+        views = run_views(run)
+        files = [atomic_write(folder / f"{v.stem}.png", lambda p, b=v.png: p.write_bytes(b)) for v in views]
+    for v in views:
+        click.echo(f"{out / (v.stem + '.png')}: {v.title}")
+    _log_written(files, folder, out)
+
+
 # ---------------------------------------------------------------------------- comparison report
 @cli.command()
 @cases_argument
@@ -230,10 +258,11 @@ def _analyse(directory: Path, steady_from_s: float | None = None) -> None:
 @timeout_option
 @click.option("--mu-e", "mu_e", multiple=True, type=click.FloatRange(0, 1.5, min_open=True),
               help="Add a Roberts variant with this constant equivalent friction (repeatable).")
+@views_option
 @overwrite_option
 @domain_errors
 def compare(cases: tuple[Path, ...], out: Path, dem_dirs: tuple[str, ...], run_dem: bool, liggghts: str | None,
-            n_procs: int, timeout_s: float | None, mu_e: tuple[float, ...], overwrite: bool) -> None:
+            n_procs: int, timeout_s: float | None, mu_e: tuple[float, ...], views: bool, overwrite: bool) -> None:
     """Compare every method with the recordings of each case, in one HTML report.
 
     Per case and zone (hood, spoon, trajectory): Roberts (the case as written and each
@@ -269,7 +298,7 @@ def compare(cases: tuple[Path, ...], out: Path, dem_dirs: tuple[str, ...], run_d
                     for i, case in enumerate(loaded, start=1)]
         ops = [compare_operating_point(i, case, recs, mu_e, dem)
                for i, (case, recs, dem) in enumerate(zip(loaded, recordings, dems), start=1)]
-        files = write_report(ops, folder)
+        files = write_report(ops, folder, views=views)
     for op in ops:
         for row in op.comparison.rows:
             if row.get("exit_error_pct") is not None and row.get("bins"):
@@ -317,12 +346,14 @@ def _run_and_reduce(case, directory: Path, shown: Path, profile):
 @np_option
 @liggghts_option
 @timeout_option
+@views_option
 @overwrite_option
 @deprecated_engine_path
 @domain_errors
 def diagnose(cases: tuple[Path, ...], out: Path, dem_dirs: tuple[str, ...], effects: tuple[str, ...],
              confirm_dem: bool, resolve: bool, resolve_top: int, resolve_points: int, jobs: int, emit_jobs: bool,
-             collect: bool, n_procs: int, liggghts: str | None, timeout_s: float | None, overwrite: bool) -> None:
+             collect: bool, n_procs: int, liggghts: str | None, timeout_s: float | None, views: bool,
+             overwrite: bool) -> None:
     """Locate where simulation and recordings part, name the physics left out, fit it.
 
     Uses every zone and operating point the CASES' recordings cover, jointly: an error
@@ -396,7 +427,7 @@ def diagnose(cases: tuple[Path, ...], out: Path, dem_dirs: tuple[str, ...], effe
         files = write_diagnosis(result, folder, plots, confirmation)
         compared = [compare_operating_point(i, case, recs, (), dem)
                     for i, (case, recs, dem) in enumerate(zip(loaded, recordings, dems), start=1)]
-        files += write_report(compared, folder, section)
+        files += write_report(compared, folder, section, views=views)
     for line in result.summary_lines:
         click.echo(line)
     if confirmation:

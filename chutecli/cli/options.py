@@ -100,6 +100,10 @@ def deprecated_engine_model(func):
     return wrapper
 
 
+views_option = click.option("--views/--no-views", "views", default=True, show_default=True, envvar="CHUTE_VIEWS",
+                            show_envvar=True,
+                            help="Open the report's geometry section with off-screen 3-D views of the transfer and "
+                                 "of the DEM frame (a few seconds each).")
 verbose_option = click.option("-v", "--verbose", count=True,
                               help="More messages on stderr: -v also lists every file written and what runs; "
                                    "-vv adds debug output.")

@@ -38,7 +38,7 @@ from chutecli.dem.coarse_graining import cohesion_energy_density, parcel_diamete
 from chutecli.dem.timestep import MAX_RAYLEIGH_FRACTION, plan_timestep
 from chutecli.errors import CaseError
 from chutecli.geometry.mesh import TriMesh
-from chutecli.geometry.transfer import domain_bounds, transfer_meshes
+from chutecli.geometry.transfer import domain_bounds, mesh_provenance, transfer_meshes
 from chutecli.predict.trajectory import burden, free_stream_reach_m, material_terminal_velocity
 from chutecli.spec.model import Case
 
@@ -263,6 +263,7 @@ def deck_context(case: Case, meshes: dict[str, TriMesh], *, n_procs: int = 1) ->
     vb = slip * fc.belt_speed_mps
     slip_note = f" x dem.belt_slip_factor = {slip:g}" if slip != 1.0 else ""
     mesh_entries = []
+    provenance = mesh_provenance(case, meshes)
     for name in meshes:
         if name == "feed_belt":
             motion = f"surface_vel {fmt(vb * math.cos(beta))} 0.0 {fmt(vb * math.sin(beta))}"
@@ -284,8 +285,8 @@ def deck_context(case: Case, meshes: dict[str, TriMesh], *, n_procs: int = 1) ->
             liner = getattr(case, section).liner
             motion = ""
             comment = f"{section}, liner {liner} (wall friction {case.liner(liner).wall_friction:g})"
-        mesh_entries.append(MeshEntry(name, f"meshes/{name}.stl", liner_type[liner], motion, comment,
-                                      stressed=name in LINER_MESHES))
+        mesh_entries.append(MeshEntry(name, f"meshes/{name}.stl", liner_type[liner], motion,
+                                      f"{comment}; {provenance[name]}", stressed=name in LINER_MESHES))
 
     n_steps = int(round(dem.duration_s / dt))
     dump_every = max(1, int(round(dem.dump_interval_s / dt)))

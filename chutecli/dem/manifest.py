@@ -58,7 +58,7 @@ class ArcRecord(BaseModel):
 
 class TableRecord(BaseModel):
     """Files a reduction of the run wrote: path in the run folder (``dem_velocity.csv``,
-    ``particles/particles_21540.vtk``) -> SHA-256, and the run they belong to."""
+    ``particles/particles_21540.vtu``) -> SHA-256, and the run they belong to."""
 
     run_id: str
     files: dict[str, str]

@@ -13,17 +13,21 @@ from chutecli.dem.dumps import COLUMNS_FILE
 from chutecli.dem.engine import DECK_NAME, EngineProfile, Progress, run_and_record, run_folder
 from chutecli.dem.manifest import SCHEMA, ArcRecord, RunManifest, new_run_id, write_manifest
 from chutecli.io import output_folder, write_text
-from chutecli.geometry.mesh import write_stl_ascii, write_vtk
+from chutecli.geometry.mesh import write_stl, write_surfaces
 from chutecli.geometry.transfer import receiving_belt_width_m
 from chutecli.spec.model import Case
 
 log = logging.getLogger("chutecli")
 
+#: The run's surfaces for ParaView (a collection of geometry/*.vtu).
+GEOMETRY_FILE = "geometry.pvd"
+
 
 def write_run_inputs(directory: Path, case: Case, deck_name: str, text: str, meshes: dict, *,
                      shown: Optional[list[str]] = None, dump_columns: Optional[tuple[str, ...]] = None) -> None:
-    """What every run template writes: meshes/*.stl, an empty dumps/, geometry.vtk of the
-    ``shown`` meshes (default all), the deck, a copy of the case file, and for binary
+    """What every run template writes: meshes/*.stl (binary, read by the engine), an empty
+    dumps/, geometry.pvd with geometry/*.vtu of the ``shown`` meshes (default all; ParaView
+    opens it as one dataset, a block per surface), the deck, a copy of the case file, and for binary
     dumps the column names they will need (``dumps/columns.txt``)."""
     (directory / "meshes").mkdir(parents=True, exist_ok=True)
     (directory / "dumps").mkdir(exist_ok=True)
@@ -31,8 +35,8 @@ def write_run_inputs(directory: Path, case: Case, deck_name: str, text: str, mes
         # binary dumps carry no column names: the reader takes them from here
         write_text(directory / "dumps" / COLUMNS_FILE, " ".join(dump_columns) + "\n")
     for name, mesh in meshes.items():
-        write_stl_ascii(mesh, directory / "meshes" / f"{name}.stl")
-    write_vtk({k: meshes[k] for k in (shown if shown is not None else meshes)}, directory / "geometry.vtk")
+        write_stl(mesh, directory / "meshes" / f"{name}.stl")
+    write_surfaces({k: meshes[k] for k in (shown if shown is not None else meshes)}, directory / GEOMETRY_FILE)
     write_text(directory / deck_name, text)
     if case.source and Path(case.source).is_file():
         shutil.copyfile(case.source, directory / "case.yaml")
@@ -89,7 +93,7 @@ class TransferTemplate:
 
 
 def render_inputs(case: Case, out: Path, *, n_procs: int = 1, overwrite: bool = False) -> RunManifest:
-    """``chute dem render``: the deck, meshes and geometry.vtk, nothing run."""
+    """``chute dem render``: the deck, meshes and geometry.pvd, nothing run."""
     render_deck(case, n_procs=n_procs)  # validate (time step, geometry) before touching out
     with output_folder(out, overwrite=overwrite) as directory:
         manifest = TransferTemplate(case, n_procs).write_inputs(directory)

@@ -6,9 +6,10 @@ the right-hand rule of the vertex order; the builders below take care to orient 
 (the DEM only needs them for side-dependent features, but the tests and ParaView use
 them, and a consistent orientation catches sign mistakes in the geometry).
 
-Files: ASCII STL (what LIGGGHTS' ``fix mesh/surface file ...`` reads; it ignores the
-``facet normal`` line and recomputes normals from the vertex order) and a legacy ASCII
-VTK POLYDATA file of several meshes together, for ParaView.
+Files, all through meshio: STL (ASCII to nine significant digits for the engine, so that
+recorded runs repeat exactly; LIGGGHTS' ``fix mesh/surface file ...`` recomputes the normals
+from the vertex order; binary on request) and, for ParaView, one VTU per surface gathered by a ``.pvd`` collection that
+names them.
 
 The strip builders work on polylines in the case's 2D (x, z) plane and extrude them
 across y, which is how every surface of a hood-and-spoon transfer is generated.
@@ -17,14 +18,16 @@ across y, which is how every surface of a hood-and-spoon transfer is generated.
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable, Mapping, Sequence
 
+import meshio
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from chutecli.io import write_text
+from chutecli.io import atomic_write
 
 __all__ = [
     "TriMesh",
@@ -34,15 +37,21 @@ __all__ = [
     "sector_wall",
     "orient_facets",
     "merge",
-    "write_stl_ascii",
-    "read_stl_ascii",
-    "write_vtk",
+    "STL_BINARY",
+    "STL_DIGITS",
+    "write_stl",
+    "read_stl",
+    "surface_grid",
+    "write_surfaces",
+    "read_surfaces",
 ]
 
 #: Two facets closer than this (every vertex, after matching the vertex order) are duplicates [m].
 DUPLICATE_TOL_M = 1e-12
 #: A facet whose doubled area is below this share of its longest edge squared is degenerate.
 DEGENERATE_REL = 1e-9
+#: A surface's name becomes a file name: one word of letters, digits and underscores.
+MESH_FILE_NAME = re.compile(r"^[A-Za-z0-9_]+$")
 
 
 @dataclass(frozen=True, eq=False)
@@ -259,113 +268,97 @@ def merge(name: str, meshes: Sequence[TriMesh]) -> TriMesh:
 
 
 # ----------------------------------------------------------------------------
-# files
+# files (through meshio)
 # ----------------------------------------------------------------------------
 
-def _fmt(values: NDArray[np.float64], fmt: str) -> str:
-    return " ".join(fmt % float(v) for v in values)
+#: The run folders' STL files are ASCII with every coordinate rounded to STL_DIGITS significant
+#: digits: the engine then parses exactly the doubles of the earlier hand-written files (%.9g),
+#: so a recorded run repeats bit for bit (LIGGGHTS repeats a deck exactly on one process; the
+#: recorded transfer and bench runs of cases/dem/results and tests/data/bench_runs were made
+#: so).  The packaged LIGGGHTS 3.8 reads binary STL too (``input_mesh_tri.cpp``: a first line
+#: without ``solid`` means binary, float32 corners), a sixth of the size: ``binary=True``.
+STL_BINARY = False
+#: Significant digits of an ASCII STL coordinate: 0.5 nm below 1 m, 5 nm below 10 m.
+STL_DIGITS = 9
 
 
-def write_stl_ascii(mesh: TriMesh, path: str | Path, fmt: str = "%.9g") -> Path:
-    """Write ``mesh`` as an ASCII STL file; the solid's name is ``mesh.name``.
+def _round_significant(x: NDArray[np.float64], digits: int) -> NDArray[np.float64]:
+    """``x`` rounded to ``digits`` significant digits, as ``%.{digits}g`` prints and parses it."""
+    return np.array([float(f"%.{digits}g" % v) for v in x.ravel()]).reshape(x.shape)
 
-    ``%.9g`` keeps nine significant digits: every coordinate is within half a unit
-    of its ninth digit (below 0.5 nm for coordinates under 1 m, 5 nm under 10 m),
-    and exactly float32-faithful.
+
+def _stl_mesh(mesh: TriMesh, digits: int | None) -> meshio.Mesh:
+    """One STL facet per triangle; the normals given, so a degenerate facet gets 0, not NaN."""
+    vertices = mesh.vertices if digits is None else _round_significant(mesh.vertices, digits)
+    normals = mesh.normals if digits is None else _round_significant(mesh.normals, digits)
+    return meshio.Mesh(vertices, [("triangle", np.arange(3 * len(mesh)).reshape(-1, 3))],
+                       cell_data={"facet_normals": [normals]})
+
+
+def write_stl(mesh: TriMesh, path: str | Path, *, binary: bool = STL_BINARY) -> Path:
+    """Write ``mesh`` as an STL file through meshio: ASCII (coordinates to STL_DIGITS significant
+    digits, one line per corner, diffable; what the run folders get), or binary (float32) with
+    ``binary=True``."""
+    if len(mesh) == 0:
+        raise ValueError(f"mesh {mesh.name!r} is empty: an STL file needs at least one facet")
+    stl = _stl_mesh(mesh, None if binary else STL_DIGITS)
+    return atomic_write(Path(path), lambda p: meshio.write(p, stl, file_format="stl", binary=binary))
+
+
+def read_stl(path: str | Path, name: str | None = None) -> TriMesh:
+    """Read an STL file (binary or ASCII, one solid) through meshio; the mesh is named ``name``
+    (default: the file's stem).  The facet normals in the file are ignored, as LIGGGHTS does."""
+    path = Path(path)
+    try:
+        # meshio sizes the file up as binary first: an ASCII file's first bytes overflow its count
+        with np.errstate(over="ignore"):
+            m = meshio.stl.read(str(path))
+    except Exception as exc:  # noqa: BLE001 - meshio's parser raises what numpy raises on a damaged file
+        raise ValueError(f"{path}: not an STL file ({exc})") from None
+    tri = m.get_cells_type("triangle")
+    return TriMesh(name or path.stem, np.asarray(m.points, dtype=float)[tri])
+
+
+def surface_grid(mesh: TriMesh, surface_id: int = 0) -> meshio.Mesh:
+    """``mesh`` as a meshio unstructured grid: shared corners once, cell data ``normal``
+    (unit facet normal), ``area`` [m²] and ``surface_id``."""
+    points, inverse = np.unique(mesh.vertices, axis=0, return_inverse=True)
+    return meshio.Mesh(points, [("triangle", inverse.reshape(-1, 3))],
+                       cell_data={"normal": [mesh.normals], "area": [mesh.areas],
+                                  "surface_id": [np.full(len(mesh), surface_id, dtype=np.int32)]})
+
+
+def write_surfaces(meshes: Mapping[str, TriMesh], pvd_path: str | Path) -> Path:
+    """Every mesh as ``<stem>/<name>.vtu`` beside ``pvd_path``, and the ``.pvd`` collection that
+    names them: ParaView opens it as one multi-block dataset whose blocks are the surfaces.
+
+    Cell data: ``normal``, ``area`` [m²] and ``surface_id`` (the mesh's place in the mapping,
+    0, 1, ...; the ``.pvd`` gives each part its name).  Empty meshes are left out.
     """
-    path = Path(path)
-    if not mesh.name or any(c.isspace() for c in mesh.name):
-        raise ValueError(f"an STL solid name must be one word, got {mesh.name!r}")
-    lines = [f"solid {mesh.name}"]
-    for tri, n in zip(mesh.triangles, mesh.normals):
-        lines.append(f"  facet normal {_fmt(n, fmt)}")
-        lines.append("    outer loop")
-        for v in tri:
-            lines.append(f"      vertex {_fmt(v, fmt)}")
-        lines.append("    endloop")
-        lines.append("  endfacet")
-    lines.append(f"endsolid {mesh.name}")
-    return write_text(path, "\n".join(lines) + "\n")
+    from chutecli.paraview import write_pvd
 
-
-def read_stl_ascii(path: str | Path) -> TriMesh:
-    """Read an ASCII STL file (one solid; facet normals are ignored, as LIGGGHTS does)."""
-    path = Path(path)
-    name: str | None = None
-    verts: list[list[float]] = []
-    in_loop = False
-    loop_count = 0
-    for lineno, raw in enumerate(path.read_text(encoding="ascii").splitlines(), start=1):
-        words = raw.split()
-        if not words:
+    pvd_path = Path(pvd_path)
+    folder = pvd_path.with_suffix("")
+    folder.mkdir(parents=True, exist_ok=True)
+    parts = []
+    for sid, (name, mesh) in enumerate(meshes.items()):
+        if not MESH_FILE_NAME.match(name):
+            raise ValueError(f"surface names must be one word of letters, digits and _, got {name!r}")
+        if len(mesh) == 0:
             continue
-        key = words[0].lower()
-        if key == "solid":
-            if name is not None:
-                raise ValueError(f"{path}:{lineno}: a second solid (only one per file is read)")
-            name = " ".join(words[1:])
-        elif key == "outer":
-            in_loop, loop_count = True, 0
-        elif key == "vertex":
-            if not in_loop or len(words) != 4:
-                raise ValueError(f"{path}:{lineno}: malformed vertex line {raw.strip()!r}")
-            verts.append([float(w) for w in words[1:]])
-            loop_count += 1
-        elif key == "endloop":
-            if loop_count != 3:
-                raise ValueError(f"{path}:{lineno}: a facet with {loop_count} vertices (triangles only)")
-            in_loop = False
-        elif key in ("facet", "endfacet", "endsolid"):
-            continue
-        else:
-            raise ValueError(f"{path}:{lineno}: unexpected line {raw.strip()!r}")
-    if name is None:
-        raise ValueError(f"{path}: not an ASCII STL file (no 'solid' line)")
-    return TriMesh(name, np.asarray(verts, dtype=float).reshape(-1, 3, 3))
+        grid = surface_grid(mesh, sid)
+        atomic_write(folder / f"{name}.vtu", lambda p, g=grid: meshio.write(p, g, file_format="vtu"))
+        parts.append({"part": sid, "name": name, "file": f"{folder.name}/{name}.vtu"})
+    return write_pvd(pvd_path, parts)
 
 
-def write_vtk(meshes: Mapping[str, TriMesh], path: str | Path) -> Path:
-    """Write all ``meshes`` into one legacy ASCII VTK POLYDATA file for ParaView.
+def read_surfaces(pvd_path: str | Path) -> dict[str, TriMesh]:
+    """The meshes of a ``.pvd`` collection written by :func:`write_surfaces`, by name."""
+    from chutecli.paraview import read_pvd
 
-    Cell data ``surface_id`` numbers the meshes in the mapping's order (0, 1, ...);
-    the dataset's field data ``surface_names`` lists their names in that order (one
-    string array, so ParaView shows which id is which), and the header line repeats
-    the list.  Corners shared within a mesh are written once.
-    """
-    path = Path(path)
-    names = list(meshes)
-    for n in names:
-        if not n or any(c.isspace() for c in n):
-            raise ValueError(f"surface names must be one word, got {n!r}")
-    points, polys, ids = [], [], []
-    offset = 0
-    for sid, n in enumerate(names):
-        tri = meshes[n].triangles
-        if len(tri) == 0:
-            continue
-        uniq, inverse = np.unique(tri.reshape(-1, 3), axis=0, return_inverse=True)
-        points.append(uniq)
-        polys.append(inverse.reshape(-1, 3) + offset)
-        ids.append(np.full(len(tri), sid, dtype=int))
-        offset += len(uniq)
-    pts = np.concatenate(points) if points else np.empty((0, 3))
-    cells = np.concatenate(polys) if polys else np.empty((0, 3), dtype=int)
-    sids = np.concatenate(ids) if ids else np.empty(0, dtype=int)
-    out = [
-        "# vtk DataFile Version 3.0",
-        "chute geometry: " + " ".join(f"{i}={n}" for i, n in enumerate(names)),
-        "ASCII",
-        "DATASET POLYDATA",
-        "FIELD FieldData 1",
-        f"surface_names 1 {len(names)} string",
-        *names,
-        f"POINTS {len(pts)} double",
-        *(_fmt(p, "%.9g") for p in pts),
-        f"POLYGONS {len(cells)} {4 * len(cells)}",
-        *(f"3 {a} {b} {c}" for a, b, c in cells),
-        f"CELL_DATA {len(cells)}",
-        "SCALARS surface_id int 1",
-        "LOOKUP_TABLE default",
-        *(str(int(s)) for s in sids),
-    ]
-    return write_text(path, "\n".join(out) + "\n")
+    out = {}
+    for entry in read_pvd(pvd_path):
+        grid = meshio.vtu.read(str(entry["path"]))
+        name = entry.get("name") or Path(entry["file"]).stem
+        out[name] = TriMesh(name, np.asarray(grid.points, dtype=float)[grid.get_cells_type("triangle")])
+    return out

@@ -59,6 +59,7 @@ __all__ = [
     "RECEIVING_UPSTREAM_M",
     "RECEIVING_PULLEY_OFFSET_M",
     "chord_tolerance_m",
+    "mesh_provenance",
     "dem_particle_diameter_m",
     "arc_thetas",
     "transfer_meshes",
@@ -249,6 +250,31 @@ def transfer_meshes(case: Case, *, free_stream_reach_m: float | None = None) -> 
     for name, mesh in meshes.items():
         assert MESH_NAME.match(name) and mesh.name == name, name
     return meshes
+
+
+def mesh_provenance(case: Case, meshes: dict[str, TriMesh]) -> dict[str, str]:
+    """Per mesh, one line saying which case keys made it: facet count, and for the arcs and
+    the pulley the facet angle and the chord error (sagitta) against the limits that set them."""
+    tol = chord_tolerance_m(case)
+    limits = (f"limits dem.chord_tolerance x d = {1000 * tol:.3g} mm, dem.max_facet_deg = {case.dem.max_facet_deg:g}")
+    out = {name: f"{len(mesh)} facets" for name, mesh in meshes.items()}
+    arcs: dict[str, tuple[str, float, NDArray[np.float64]]] = {}
+    fc = case.feed_conveyor
+    n_pulley = facets_for_arc(fc.belt_radius_m, 360.0, tol, case.dem.max_facet_deg)
+    arcs["pulley"] = ("feed_conveyor.belt_radius_m", fc.belt_radius_m, np.linspace(0.0, 360.0, n_pulley + 1))
+    for kind in ("hood", "spoon"):
+        arc = getattr(case, kind)
+        if arc is not None:
+            arcs[kind] = (f"{kind}.radius_m", arc.radius_m, arc_thetas(arc, tol, case.dem.max_facet_deg))
+    for name, (key, radius, theta) in arcs.items():
+        steps = np.abs(np.diff(theta))
+        sagitta = radius * (1 - np.cos(np.radians(steps.max()) / 2))
+        line = (f"{key} = {radius:g} m in {steps.size} facet angles of up to {steps.max():.3g} deg, "
+                f"chord error {1000 * sagitta:.3g} mm ({limits})")
+        for mesh_name in (name, f"{name}_sides"):
+            if mesh_name in out:
+                out[mesh_name] += f"; {line}"
+    return out
 
 
 def domain_bounds(

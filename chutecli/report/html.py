@@ -352,17 +352,29 @@ SUMMARY_COLUMNS = [("case", "case"), ("zone", "zone"), ("method", "method"), ("s
                    ("rmse_m", "RMSE [m]"), ("bias_m", "bias [m]")]
 
 
-def _case_section(op: OperatingPointComparison, out: Path, files: list[Path]) -> tuple[dict, dict]:
+@dataclass
+class View3D(Plot):
+    caption: str = ""
+
+
+def _views_3d(op: OperatingPointComparison, slug: str) -> list[View3D]:
+    from chutecli.report.views import comparison_views
+
+    return [View3D(f"{slug}_{v.stem}.png", v.title, v.png, v.caption) for v in comparison_views(op)]
+
+
+def _case_section(op: OperatingPointComparison, out: Path, files: list[Path], views: bool = True) -> tuple[dict, dict]:
     """One operating point: its plots and tables written beside the report; the template's and
-    summary.json's views of it."""
+    summary.json's views of it.  ``views``: the off-screen 3-D pictures too (a few seconds each)."""
     slug = _slug(op.index)
+    views_3d = _views_3d(op, slug) if views else []
     geometry = Plot(f"{slug}_geometry.png", f"Geometry and stream: {op.case.name}", plot_geometry(op))
     velocity = [Plot(f"{slug}_{zone}_velocity.png", f"Velocity through the {zone}: {op.case.name}", plot_zone(op, zone))
                 for zone in _zones_to_plot(op)]
     inputs = inputs_frame(op)
     checks = checks_frame(op)
     bins = op.comparison.bins_frame()
-    for p in [geometry, *velocity]:
+    for p in [*views_3d, geometry, *velocity]:
         files.append(atomic_write(out / p.file, lambda path, b=p.png: path.write_bytes(b)))
     files.append(write_csv(out / f"{slug}_inputs.csv", inputs))
     files.append(write_csv(out / f"{slug}_checks.csv", checks))
@@ -379,7 +391,7 @@ def _case_section(op: OperatingPointComparison, out: Path, files: list[Path]) ->
     section = {
         "slug": slug, "name": op.case.name, "description": op.case.description or "",
         "source": op.case.source or "", "inputs": inputs.to_dict("records"),
-        "geometry": geometry, "velocity": velocity,
+        "geometry": geometry, "velocity": velocity, "views_3d": views_3d,
         "exit": exit_answer(op), "trajectory": trajectory_answer(op), "failing": failing_checks(op),
         "errors": error_tables, "checks": checks_table(op), "notes": op.comparison.notes,
         "dem": op.dem.summary if op.dem is not None else None,
@@ -391,18 +403,20 @@ def _case_section(op: OperatingPointComparison, out: Path, files: list[Path]) ->
         "checks": checks.to_dict("records"), "notes": op.comparison.notes,
         "roberts": {label: flow.summary() for label, flow in op.flows.items()},
         "dem": {"directory": str(op.dem.directory), "summary": op.dem.summary} if op.dem is not None else None,
-        "plots": [p.file for p in (geometry, *velocity)],
+        "plots": [p.file for p in (*views_3d, geometry, *velocity)],
     }
     return section, summary
 
 
-def write_report(ops: list[OperatingPointComparison], out: Path, diagnosis: Optional[dict] = None) -> list[Path]:
+def write_report(ops: list[OperatingPointComparison], out: Path, diagnosis: Optional[dict] = None,
+                 views: bool = True) -> list[Path]:
     """Write report.html, the plots (PNG), the tables (CSV) and summary.json into ``out``.
 
     The page leads with the answer (exit velocity and its error per method, the design checks
     that fail, the diagnosis verdict), then the velocity plots, the geometry, the diagnosis
     (``chute diagnose``: the section of :func:`chutecli.report.diagnosis.diagnosis_section`),
-    the tables, and the inputs folded away.
+    the tables, and the inputs folded away.  ``views``: the geometry section opens with the
+    off-screen 3-D views (:mod:`chutecli.report.views`) of every operating point.
     """
     from chutecli import __version__
 
@@ -410,7 +424,7 @@ def write_report(ops: list[OperatingPointComparison], out: Path, diagnosis: Opti
     files: list[Path] = []
     sections, summary_cases = [], []
     for op in ops:
-        section, summary = _case_section(op, out, files)
+        section, summary = _case_section(op, out, files, views)
         sections.append(section)
         summary_cases.append(summary)
     all_rows = [row for op in ops for row in op.comparison.rows]
@@ -422,7 +436,7 @@ def write_report(ops: list[OperatingPointComparison], out: Path, diagnosis: Opti
     html = _environment().get_template(TEMPLATE).render(
         version=__version__, cases=sections, summary=_cells(all_rows, summary_cols), spread_note=SPREAD_NOTE,
         lead=velocity[0] if velocity else None, more_velocity=velocity[1:],
-        n_plots=sum(1 + len(s["velocity"]) for s in sections) + (len(diagnosis["plots"]) if diagnosis else 0),
+        n_plots=sum(1 + len(s["velocity"]) + len(s["views_3d"]) for s in sections) + (len(diagnosis["plots"]) if diagnosis else 0),
         diagnosis=diagnosis,
     )
     files.append(write_json(out / "summary.json", {"cases": summary_cases, "comparison": all_rows,

@@ -80,12 +80,14 @@ def _belt_outputs(result, steady_files: list[Path]) -> list[Path]:
 
 
 def write_dem_outputs(result) -> list[Path]:
-    """dem_velocity.csv, dem_trajectory.csv, summary.json, particles/*.vtk, and the liner maps and belt load of a DEM run."""
-    from chutecli.analysis.dem_reduce import write_particles_vtk
+    """dem_velocity.csv, dem_trajectory.csv, summary.json, the liner maps and belt load, and the
+    steady frames for ParaView: particles/particles_<step>.vtu (a point cloud each, with speed,
+    zone and layer) gathered by particles.pvd as a time series."""
+    from chutecli.analysis.dem_reduce import particle_zones
     from chutecli.dem.dumps import dump_files, dump_step, iter_frames
-
     from chutecli.dem.manifest import read_manifest, record_tables, with_run_id
     from chutecli.io import output_folder
+    from chutecli.paraview import PARTICLES_DIR, PARTICLES_SERIES, write_particles, write_pvd
 
     d = result.directory
     result.manifest = with_run_id(read_manifest(d))  # a legacy run gets its id before summary.json names it
@@ -97,12 +99,18 @@ def write_dem_outputs(result) -> list[Path]:
     steady = [p for p in dump_files(d / "dumps") if dump_step(p) * dt >= result.steady_from_s]
     load_files = _liner_outputs(result) + _belt_outputs(result, steady)
     files.append(write_json(d / "summary.json", result.summary()))
-    # A fresh particles/ swapped in whole: no VTK of an earlier analysis (another steady
+    # A fresh particles/ swapped in whole: no frame of an earlier analysis (another steady
     # window, another run) stays beside these, and a failure leaves the old folder as it was.
-    with output_folder(d / "particles", overwrite=True, keep_on_engine_failure=False) as particles:
-        written = [write_particles_vtk(frame, particles / f"particles_{frame.timestep}.vtk")
-                   for path in steady[:: max(1, len(steady) // 10)] for frame in iter_frames(path)]
-    files += [d / "particles" / p.name for p in written]
+    series = []
+    with output_folder(d / PARTICLES_DIR, overwrite=True, keep_on_engine_failure=False) as particles:
+        for path in steady[:: max(1, len(steady) // 10)]:
+            for frame in iter_frames(path):
+                zone, layer = particle_zones(frame, result.manifest)
+                name = f"particles_{frame.timestep}.vtu"
+                write_particles(particles / name, frame, zone=zone, layer=layer)
+                series.append({"timestep": frame.timestep * dt, "file": f"{PARTICLES_DIR}/{name}"})
+    files += [d / str(e["file"]) for e in series]
+    files.append(write_pvd(d / PARTICLES_SERIES, series))
     files += load_files
     # Last: the manifest names these tables and particle files as this run's (readers
     # check it), and a legacy manifest gets its run id now.

@@ -30,6 +30,7 @@ WRITERS = {
     "bench": ["bench", "slump", SLUMP],
     "sweep": ["sweep", HOOD_5TPH, "--vary", "liners.polystone.wall_friction=0.3,0.4"],
     "design": ["design", CASES / "design" / "uow_rig.yaml"],
+    "view": ["view", CASES / "dem" / "results" / "uow_hood_table3_test2"],
 }
 
 

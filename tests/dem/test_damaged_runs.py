@@ -318,20 +318,24 @@ def test_count_is_what_the_docs_say():
 
 
 def test_a_new_analysis_replaces_the_particle_files_and_records_them(tmp_path):
-    """particles/ is rebuilt whole on every analysis: a VTK of an earlier analysis (here a
+    """particles/ is rebuilt whole on every analysis: a frame of an earlier analysis (here a
     wider steady window) or one left by hand does not survive beside the new ones, and
-    run.json records each particle file with its SHA-256 under the run's id, as the tables."""
+    run.json records each particle file with its SHA-256 under the run's id, as the tables;
+    particles.pvd names exactly the new frames."""
     from chutecli.dem.manifest import check_tables, file_sha256, read_manifest
     from chutecli.errors import RunError
 
     d = _recorded(tmp_path / "run")
     assert _analyse(d).exit_code == 0  # from 0.5 s: both recorded frames (0.60 s and 1.20 s)
     wide = sorted(p.name for p in (d / "particles").iterdir())
-    (d / "particles" / "particles_1.vtk").write_text("left by hand\n")
+    (d / "particles" / "particles_1.vtu").write_text("left by hand\n")
     res = CliRunner().invoke(cli, ["dem", "analyse", str(d), "--steady-from", "0.9"])  # the last frame only
     assert res.exit_code == 0, res.output
     narrow = sorted(p.name for p in (d / "particles").iterdir())
     assert narrow and set(narrow) < set(wide)  # the later window keeps fewer frames; the others are gone
+    from chutecli.paraview import read_pvd
+
+    assert [Path(str(e["file"])).name for e in read_pvd(d / "particles.pvd")] == narrow
     manifest = read_manifest(d)
     recorded = {k: v for k, v in manifest.tables.files.items() if k.startswith("particles/")}
     assert manifest.tables.run_id == manifest.run_id
@@ -344,18 +348,20 @@ def test_a_new_analysis_replaces_the_particle_files_and_records_them(tmp_path):
 
 
 def _analysed_without_dumps(d: Path) -> Path:
-    """The recorded run analysed (both frames to particles/*.vtk), then its dumps deleted, as
-    a user keeping the tables and particle files of a run does: the report's sketch then
-    comes from the last VTK file."""
+    """The recorded run analysed (both frames to particles/*.vtu and particles.pvd), then its
+    dumps deleted, as a user keeping the tables and particle files of a run does: the report's
+    sketch then comes from the last particle file."""
     assert _analyse(_recorded(d)).exit_code == 0
     shutil.rmtree(d / "dumps")
     return d
 
 
-def test_the_particle_sketch_reads_only_this_runs_vtk(tmp_path):
-    """last_particles reads a VTK file only when run.json records it with its SHA-256: the
-    recorded last frame reads back (the VTK holds 7 significant digits), the mid-run frame's
-    file swapped in under the last frame's name, or a later file left by hand, is refused."""
+def test_the_particle_sketch_reads_only_this_runs_particle_files(tmp_path):
+    """last_particles reads a particle file only when run.json records it with its SHA-256: the
+    recorded last frame reads back (float32: 7 significant digits against the dump's 6); a later
+    file left by hand is not in particles.pvd and not read, and without the .pvd (the files then
+    taken by their step) it is refused; the mid-run frame's file swapped in under the last frame's
+    name is refused, and so is an edited particles.pvd."""
     from chutecli.analysis.dem_tables import last_particles
     from chutecli.dem.dumps import read_dump
     from chutecli.errors import RunError
@@ -363,41 +369,47 @@ def test_the_particle_sketch_reads_only_this_runs_vtk(tmp_path):
     d = _analysed_without_dumps(tmp_path / "run")
     x, z, source = last_particles(d)
     frame = read_dump(RUN / LAST)[-1]
-    assert source == "particles_21540.vtk"
+    assert source == "particles_21540.vtu"
     np.testing.assert_allclose(x, frame["x"], rtol=1e-6)
     np.testing.assert_allclose(z, frame["z"], rtol=1e-6)
-    stray = d / "particles" / "particles_99999.vtk"
-    shutil.copyfile(d / "particles" / "particles_21540.vtk", stray)
-    with pytest.raises(RunError, match=r"particles_99999\.vtk: not a table of run"):
+    stray = d / "particles" / "particles_99999.vtu"
+    shutil.copyfile(d / "particles" / "particles_21540.vtu", stray)
+    assert last_particles(d)[2] == "particles_21540.vtu"
+    pvd = (d / "particles.pvd").read_text()
+    (d / "particles.pvd").write_text(pvd.replace("particles_10770", "particles_99999"))
+    with pytest.raises(RunError, match=r"particles\.pvd: changed since run"):
+        last_particles(d)
+    (d / "particles.pvd").unlink()
+    with pytest.raises(RunError, match=r"particles_99999\.vtu: not a table of run"):
         last_particles(d)
     stray.unlink()
-    shutil.copyfile(d / "particles" / "particles_10770.vtk", d / "particles" / "particles_21540.vtk")
-    with pytest.raises(RunError, match=r"particles_21540\.vtk: changed since run"):
+    shutil.copyfile(d / "particles" / "particles_10770.vtu", d / "particles" / "particles_21540.vtu")
+    with pytest.raises(RunError, match=r"particles_21540\.vtu: changed since run"):
         last_particles(d)
 
 
 def test_compare_refuses_a_swapped_particle_file_in_one_line(tmp_path):
     """Through `chute compare --dem`: exit 3, one line naming the file, nothing written."""
     d = _analysed_without_dumps(tmp_path / "run")
-    shutil.copyfile(d / "particles" / "particles_10770.vtk", d / "particles" / "particles_21540.vtk")
+    shutil.copyfile(d / "particles" / "particles_10770.vtu", d / "particles" / "particles_21540.vtu")
     out = tmp_path / "cmp"
     res = CliRunner().invoke(cli, ["compare", str(ROOT / "cases" / "smoke_hood.yaml"), "--dem", str(d), "--out", str(out)])
     assert res.exit_code == 3, res.output
     lines = res.output.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith(f"Error: {d / 'particles' / 'particles_21540.vtk'}: changed since run")
+    assert len(lines) == 1 and lines[0].startswith(f"Error: {d / 'particles' / 'particles_21540.vtu'}: changed since run")
     assert not out.exists()
 
 
-def test_a_damaged_particle_file_is_a_run_error_with_its_line(tmp_path):
-    from chutecli.analysis.dem_tables import _read_vtk_points
+def test_a_damaged_particle_file_is_a_run_error_naming_it(tmp_path):
     from chutecli.errors import RunError
+    from chutecli.paraview import read_particles
 
     d = _analysed_without_dumps(tmp_path / "run")
-    path = d / "particles" / "particles_21540.vtk"
-    lines = path.read_text().splitlines(keepends=True)
-    path.write_text("".join(lines[:5] + ["0.1 0.2\n"] + lines[6:]))  # the first point loses a coordinate
-    with pytest.raises(RunError, match=r"particles_21540\.vtk:5: POINTS \d+: expected"):
-        _read_vtk_points(path)
-    path.write_text("".join(lines[:5]))  # cut after its POINTS line
-    with pytest.raises(RunError, match=r"particles_21540\.vtk:5: POINTS"):
-        _read_vtk_points(path)
+    path = d / "particles" / "particles_21540.vtu"
+    raw = path.read_bytes()
+    path.write_bytes(raw[: len(raw) // 2])  # cut in the middle of its data
+    with pytest.raises(RunError, match=r"particles_21540\.vtu: not a particle VTU file"):
+        read_particles(path)
+    path.write_text("not xml at all\n")
+    with pytest.raises(RunError, match=r"particles_21540\.vtu: not a particle VTU file"):
+        read_particles(path)

@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 
 from chutecli.analysis.liners import liner_dump_files, read_liner_dump
-from chutecli.geometry.mesh import TriMesh, extrude_xz, orient_facets, write_stl_ascii
+from chutecli.geometry.mesh import TriMesh, extrude_xz, orient_facets, write_stl
 from chutecli.physics.liner_loads import (
     arc_normal_pressure_pa,
     engine_finnie_impact_wear,
@@ -95,7 +95,8 @@ def test_single_impacts_follow_finnies_law_as_the_engine_integrates_it(tmp_path)
     lines = []
     for j, alpha in enumerate(angles):
         y = 0.2 * j
-        write_stl_ascii(_plate(f"plate{j}", np.array([0.0, y, 0.0]), 0.05), tmp_path / f"plate{j}.stl")
+        # binary STL (meshio, float32 corners): the real engine reads it, and the impacts below test it
+        write_stl(_plate(f"plate{j}", np.array([0.0, y, 0.0]), 0.05), tmp_path / f"plate{j}.stl", binary=True)
         a = math.radians(alpha)
         vt, vn = speed * math.cos(a), speed * math.sin(a)
         # aimed to touch down at (0.02, y - 0.03), inside the plate's first triangle
@@ -139,14 +140,14 @@ def test_jet_on_a_plate_pushes_with_its_normal_momentum_flux(tmp_path):
     mdot, speed, alpha, e = 0.05, 3.0, 60.0, 0.06
     a = math.radians(alpha)
     direction = np.array([math.cos(a), 0.0, -math.sin(a)])
-    write_stl_ascii(_plate("plate", np.zeros(3), 0.15, 6), tmp_path / "plate.stl")
+    write_stl(_plate("plate", np.zeros(3), 0.15, 6), tmp_path / "plate.stl")
     # the insertion face: a 30 mm square normal to the jet, 0.1 m up-stream of the plate's centre
     centre = -0.1 * direction
     u = np.array([0.0, 1.0, 0.0]) * 0.015
     w = np.cross(direction, [0.0, 1.0, 0.0]) * 0.015
     face = TriMesh("face", np.array([[centre - u - w, centre + u - w, centre + u + w],
                                      [centre - u - w, centre + u + w, centre - u + w]]))
-    write_stl_ascii(face, tmp_path / "face.stl")
+    write_stl(face, tmp_path / "face.stl")
     steps_total, every = 40000, 500  # 0.4 s at 1e-5 s
     deck = _header(((-0.3, -0.2, -0.05), (0.3, 0.2, 0.2)), 2, 0.0, e, 1e-5) + f"""
 fix plate all mesh/surface/stress file plate.stl type 2 wear finnie
@@ -181,13 +182,13 @@ def test_frictionless_arc_carries_the_centripetal_pressure(tmp_path):
     # the arc from the bottom (0, -R) turning up to (R, 0); the stream runs on its inside
     arc_xz = np.column_stack([radius * np.sin(theta), -radius * np.cos(theta)])
     strip = orient_facets(extrude_xz("arc", np.vstack([lead, arc_xz]), width / 2), lambda c: -c * [1, 0, 1])
-    write_stl_ascii(strip, tmp_path / "arc.stl")
+    write_stl(strip, tmp_path / "arc.stl")
     r = DIAMETER_M / 2
     face = TriMesh("face", np.array([[[-0.2, -width / 2 + r, -radius + 1.05 * r], [-0.2, width / 2 - r, -radius + 1.05 * r],
                                       [-0.2, width / 2 - r, -radius + 1.6 * r]],
                                      [[-0.2, -width / 2 + r, -radius + 1.05 * r], [-0.2, width / 2 - r, -radius + 1.6 * r],
                                       [-0.2, -width / 2 + r, -radius + 1.6 * r]]]))
-    write_stl_ascii(face, tmp_path / "face.stl")
+    write_stl(face, tmp_path / "face.stl")
     steps, every = 35000, 250  # 0.35 s at 1e-5 s; the stream reaches the arc's end by ~0.3 s... see below
     deck = _header(((-0.3, -0.1, -0.35), (0.35, 0.1, 0.2)), 2, 0.0, 0.3, 1e-5) + f"""
 fix arc all mesh/surface/stress file arc.stl type 2 wear finnie
@@ -235,12 +236,12 @@ def test_belt_centring_offset_zero_for_a_centred_feed_and_signed_for_an_offset_o
     for j, (name, (yc, dy)) in enumerate(belts.items()):
         strip = orient_facets(extrude_xz(f"belt_{name}", np.array([[-0.1, 0.0], [0.9, 0.0]]), 0.1), (0, 0, 1))
         strip = TriMesh(strip.name, strip.triangles + [0.0, yc, 0.0])
-        write_stl_ascii(strip, tmp_path / f"belt_{name}.stl")
+        write_stl(strip, tmp_path / f"belt_{name}.stl")
         y0 = yc + dy
         face = TriMesh("face", np.array([[[0.0, y0 - 0.02, 0.04], [0.04, y0 - 0.02, 0.04], [0.04, y0 + 0.02, 0.04]],
                                          [[0.0, y0 - 0.02, 0.04], [0.04, y0 + 0.02, 0.04], [0.0, y0 + 0.02, 0.04]]]))
         face = orient_facets(face, (0, 0, -1))
-        write_stl_ascii(face, tmp_path / f"face_{name}.stl")
+        write_stl(face, tmp_path / f"face_{name}.stl")
         deck_meshes.append(f"fix belt_{name} all mesh/surface file belt_{name}.stl type 2 surface_vel {speed:g} 0 0")
         inserts.append(f"fix face_{name} all mesh/surface/planar file face_{name}.stl type 2\n"
                        f"fix ins_{name} all insert/stream seed {[86028121, 86028157][j]} distributiontemplate pdd nparticles INF "

@@ -7,6 +7,7 @@ import json
 import math
 import os
 import shutil
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -37,12 +38,55 @@ def run_dir(tmp_path_factory):
 
 
 def test_outputs_exist(run_dir):
-    for name in ("in.transfer", "screen.log", "log.liggghts", "run.json", "geometry.vtk", "dem_velocity.csv",
-                 "dem_trajectory.csv", "summary.json"):
+    for name in ("in.transfer", "screen.log", "log.liggghts", "run.json", "geometry.pvd", "particles.pvd",
+                 "dem_velocity.csv", "dem_trajectory.csv", "summary.json"):
         assert (run_dir / name).is_file(), name
-    assert list((run_dir / "particles").glob("*.vtk"))
+    assert list((run_dir / "particles").glob("*.vtu"))
     table = pd.read_csv(run_dir / "dem_velocity.csv")
     assert list(table.columns) == ["zone", "theta_deg", "v_avg_mps", "v_min_mps", "v_max_mps", "v_std_mps", "n"]
+
+
+def test_engine_read_every_facet_of_the_stl_meshio_wrote(run_dir):
+    """Every mesh file is meshio's ASCII STL, and LIGGGHTS imported as many triangles as meshio
+    reads back from it (binary STL through the engine: tests/dem/test_liner_physics.py)."""
+    import re
+
+    from chutecli.geometry.mesh import read_stl
+
+    imported = {m.group(1): int(m.group(2)) for m in re.finditer(
+        r"Import and parallelization of mesh (\w+) containing (\d+) triangle", (run_dir / "screen.log").read_text())}
+    stls = sorted((run_dir / "meshes").glob("*.stl"))
+    assert len(stls) >= 7
+    for stl in stls:
+        text = stl.read_text()
+        assert text.startswith("solid") and text.rstrip().endswith("endsolid"), stl.name
+        engine_id = stl.stem if stl.stem in imported else f"{stl.stem}_mesh"  # the deck names the sink sink_mesh
+        assert imported[engine_id] == len(read_stl(stl)) == text.count("facet normal"), stl.name
+
+
+def test_paraview_series_names_every_steady_frame_with_speed_zone_and_layer(run_dir):
+    """particles.pvd lists the particle files in time order, all inside the steady window, and
+    each reads back through meshio with the dump's particles and their named point data."""
+    from chutecli.dem.dumps import dump_files, dump_step, read_dump
+    from chutecli.paraview import ZONE_CODES, read_particles, read_pvd
+
+    series = read_pvd(run_dir / "particles.pvd")
+    times = [e["timestep"] for e in series]
+    s = json.loads((run_dir / "summary.json").read_text())
+    assert len(series) >= 2 and times == sorted(times) and times[0] >= s["steady_window_s"][0] - 1e-9
+    last = series[-1]
+    pts, data = read_particles(last["path"])
+    step = int(Path(str(last["file"])).stem.split("_")[-1])
+    dump = [p for p in dump_files(run_dir / "dumps") if dump_step(p) == step]
+    assert {"velocity", "speed", "radius", "id", "zone", "layer"} <= set(data)
+    assert pts.shape == (len(data["id"]), 3) and len(pts) > 100
+    assert np.allclose(data["speed"], np.linalg.norm(data["velocity"], axis=1))
+    # the stream runs round the hood and the spoon: both zones hold particles, and the
+    # layer is a part of them (never outside a zone)
+    assert {ZONE_CODES["hood"], ZONE_CODES["spoon"]} <= set(np.unique(data["zone"]))
+    assert data["layer"].sum() > 0 and np.all(data["zone"][data["layer"] == 1] > 0)
+    assert len(dump) == 1
+    assert np.array_equal(np.sort(data["id"]), np.sort(read_dump(dump[0])[-1]["id"].astype(np.int64)))
 
 
 def test_hood_profile_accelerates_and_never_gains_energy(run_dir):
@@ -103,7 +147,7 @@ def test_engine_error_is_reported_in_one_line_and_logs_kept(tmp_path):
 def test_render_writes_without_running(tmp_path):
     res = CliRunner().invoke(cli, ["dem", "render", str(SMOKE), "--out", str(tmp_path / "r")])
     assert res.exit_code == 0, res.output
-    assert (tmp_path / "r" / "in.transfer").is_file() and (tmp_path / "r" / "geometry.vtk").is_file()
+    assert (tmp_path / "r" / "in.transfer").is_file() and (tmp_path / "r" / "geometry.pvd").is_file()
     # no dumps yet, only the column names the binary dumps will need
     assert [p.name for p in (tmp_path / "r" / "dumps").iterdir()] == ["columns.txt"]
 
@@ -186,3 +230,35 @@ def test_hood_peak_pressure_where_the_stream_meets_it(run_dir):
     hood = facets[facets["mesh"] == "hood"]
     by_theta = (hood.normal_pressure_pa * hood.area_m2).groupby(hood.theta_deg.round(3)).sum()
     assert abs(by_theta.idxmax() - load_case(SMOKE).chute_flow.hood_entry.theta_deg) < 6
+
+
+def test_view_draws_the_steady_frame_and_liner_map_from_the_paraview_files_alone(run_dir, tmp_path):
+    """chute view on the run's ParaView files and the manifest recording them only (run.json,
+    particles.pvd, geometry.pvd, liners.vtu: no case file, no dumps) draws the last steady
+    frame on the run's own surfaces and the liner map: two pictures, each not blank (grey-level std above 5 of 255; a blank one is 0). The
+    session's two renders besides the report's."""
+    import io
+
+    from PIL import Image
+
+    only = tmp_path / "paraview_only"
+    only.mkdir()
+    for name in ("run.json", "particles.pvd", "geometry.pvd", "liners.vtu"):
+        shutil.copy(run_dir / name, only / name)
+    for folder in ("particles", "geometry"):
+        shutil.copytree(run_dir / folder, only / folder)
+    res = CliRunner().invoke(cli, ["view", str(only), "--out", str(tmp_path / "views")])
+    assert res.exit_code == 0, res.output
+    assert sorted(p.name for p in (tmp_path / "views").iterdir()) == ["dem_3d.png", "liners_3d.png"]
+    last = max((only / "particles").glob("*.vtu"), key=lambda p: int(p.stem.split("_")[-1]))
+    assert f"{last.name}" in res.output  # the frame drawn is the last one, and named
+    for name in ("dem_3d.png", "liners_3d.png"):
+        grey = np.asarray(Image.open(io.BytesIO((tmp_path / "views" / name).read_bytes())).convert("L"), float)
+        assert grey.shape == (900, 1400) and grey.std() > 5, name
+
+
+def test_view_of_a_folder_with_nothing_to_draw_is_one_line(tmp_path):
+    (tmp_path / "empty_run").mkdir()
+    res = CliRunner().invoke(cli, ["view", str(tmp_path / "empty_run"), "--out", str(tmp_path / "v")])
+    assert res.exit_code == 3 and "nothing to draw" in res.output and len(res.output.strip().splitlines()) == 1
+    assert not (tmp_path / "v").exists()

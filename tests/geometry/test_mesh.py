@@ -9,6 +9,7 @@ from __future__ import annotations
 import math
 import re
 
+import meshio
 import numpy as np
 import pytest
 
@@ -18,11 +19,12 @@ from chutecli.geometry.mesh import (
     facets_for_arc,
     merge,
     orient_facets,
-    read_stl_ascii,
+    read_stl,
+    read_surfaces,
     ruled_strip,
     sector_wall,
-    write_stl_ascii,
-    write_vtk,
+    write_stl,
+    write_surfaces,
 )
 
 UNIT = np.array([[[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]])
@@ -187,74 +189,83 @@ def test_orient_facets_and_merge():
 # files
 # ----------------------------------------------------------------------------
 
-def test_stl_round_trip_and_format(tmp_path):
-    # coordinates below 1 m: %.9g keeps them to 0.5 nm, inside the 1e-9 m round-trip bound
+def _hood_strip():
     th = np.radians(np.linspace(0, 90, 31))
-    m = extrude_xz("hood", np.column_stack([0.6 * np.cos(th), 0.6 * np.sin(th) - 0.3]), 0.15)
-    path = write_stl_ascii(m, tmp_path / "hood.stl")
-    text = path.read_text()
-    lines = text.splitlines()
-    assert lines[0] == "solid hood" and lines[-1] == "endsolid hood"
-    assert text.count("facet normal") == len(m) and text.count("vertex") == 3 * len(m)
-    # every number is written with %.9g
-    for num in re.findall(r"vertex (\S+) (\S+) (\S+)", text)[0]:
-        assert num == "%.9g" % float(num)
-    back = read_stl_ascii(path)
+    return extrude_xz("hood", np.column_stack([0.6 * np.cos(th), 0.6 * np.sin(th) - 0.3]), 0.15)
+
+
+def test_binary_stl_round_trip_through_meshio(tmp_path):
+    # binary STL holds float32: what comes back is the float32 of every corner, exactly
+    # (the engine reads the same float32), in the same vertex order (same normals)
+    m = _hood_strip()
+    path = write_stl(m, tmp_path / "hood.stl", binary=True)
+    raw = path.read_bytes()
+    assert not raw.startswith(b"solid") and len(raw) == 84 + 50 * len(m)
+    assert int.from_bytes(raw[80:84], "little") == len(m)
+    back = read_stl(path)
     assert back.name == "hood" and len(back) == len(m)
-    assert np.max(np.abs(back.triangles - m.triangles)) <= 1e-9
-    assert np.allclose(back.normals, m.normals, atol=1e-8)  # vertex order kept
+    assert np.array_equal(back.triangles, m.triangles.astype(np.float32).astype(float))
+    assert np.all(np.einsum("ij,ij->i", back.normals, m.normals) > 1 - 1e-6)
+
+
+def test_ascii_stl_is_diffable_and_nine_digits(tmp_path):
+    # ASCII (the run folders' default): seven lines a facet, every coordinate the double of
+    # its %.9g text, so the engine parses what the hand-written files of the recorded runs
+    # held (within 0.5e-9 relative of the mesh)
+    m = _hood_strip()
+    path = write_stl(m, tmp_path / "hood.stl")
+    lines = path.read_text().splitlines()
+    assert lines[0].startswith("solid") and lines[-1].startswith("endsolid")
+    assert len(lines) == 7 * len(m) + 2 and sum(line.strip().startswith("vertex") for line in lines) == 3 * len(m)
+    back = read_stl(path, name="renamed")
+    assert back.name == "renamed"
+    nine = np.vectorize(lambda v: float("%.9g" % v))(m.triangles)
+    assert np.array_equal(back.triangles, nine)
+    assert np.all(np.abs(back.triangles - m.triangles) <= 0.5e-8 * np.abs(m.triangles))
+
+
+def test_degenerate_facet_gets_a_zero_normal_not_nan(tmp_path):
+    tri = np.concatenate([UNIT, [[[0.0, 0, 0], [1, 0, 0], [2, 0, 0]]]])
+    text = write_stl(TriMesh("d", tri), tmp_path / "d.stl", binary=False).read_text()
+    assert "nan" not in text.lower()
 
 
 def test_stl_rejects_bad_input(tmp_path):
-    with pytest.raises(ValueError, match="one word"):
-        write_stl_ascii(TriMesh("two words", UNIT), tmp_path / "x.stl")
+    with pytest.raises(ValueError, match="empty"):
+        write_stl(TriMesh("e", np.empty((0, 3, 3))), tmp_path / "e.stl")
+    assert not (tmp_path / "e.stl").exists()
     bad = tmp_path / "bad.stl"
-    bad.write_text("solid x\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 1 0 0\nendloop\nendfacet\nendsolid x\n")
-    with pytest.raises(ValueError, match="2 vertices"):
-        read_stl_ascii(bad)
     bad.write_text("not an stl\n")
-    with pytest.raises(ValueError):
-        read_stl_ascii(bad)
+    with pytest.raises(ValueError, match="bad.stl"):
+        read_stl(bad)
 
 
-def parse_vtk(path):
-    """A strict reader of the legacy POLYDATA layout write_vtk produces."""
-    lines = path.read_text().splitlines()
-    assert lines[0].startswith("# vtk DataFile Version")
-    assert lines[2] == "ASCII" and lines[3] == "DATASET POLYDATA"
-    assert lines[4] == "FIELD FieldData 1"
-    name, ncomp, nnames, kind = lines[5].split()
-    assert (name, ncomp, kind) == ("surface_names", "1", "string")
-    i = 6
-    names = lines[i:i + int(nnames)]
-    i += int(nnames)
-    key, npts, dtype = lines[i].split()
-    assert key == "POINTS" and dtype == "double"
-    pts = np.array([[float(v) for v in line.split()] for line in lines[i + 1:i + 1 + int(npts)]])
-    assert pts.shape == (int(npts), 3)
-    i += 1 + int(npts)
-    key, ncells, size = lines[i].split()
-    assert key == "POLYGONS" and int(size) == 4 * int(ncells)
-    cells = np.array([[int(v) for v in line.split()] for line in lines[i + 1:i + 1 + int(ncells)]])
-    assert cells.shape == (int(ncells), 4) and np.all(cells[:, 0] == 3)
-    i += 1 + int(ncells)
-    assert lines[i] == f"CELL_DATA {ncells}"
-    assert lines[i + 1] == "SCALARS surface_id int 1" and lines[i + 2] == "LOOKUP_TABLE default"
-    ids = np.array([int(v) for v in lines[i + 3:]])
-    assert len(ids) == int(ncells)
-    return names, pts, cells[:, 1:], ids
+def test_surfaces_collection_round_trip(tmp_path):
+    # VTU stores float64 (base64): corners come back exactly; the .pvd names every block
+    from chutecli.paraview import read_pvd
 
-
-def test_vtk_file_parses(tmp_path):
-    # exact counts; points to the %.9g precision (1e-9 m for coordinates below 1 m)
     a = extrude_xz("a", np.array([[0.0, 0.0], [0.5, 0.0], [0.9, 0.1]]), 0.2)
     b = TriMesh("b", UNIT * 0.3)
-    names, pts, cells, ids = parse_vtk(write_vtk({"a": a, "b": b}, tmp_path / "g.vtk"))
-    assert names == ["a", "b"]
-    assert len(cells) == len(a) + len(b)
-    assert list(np.bincount(ids)) == [len(a), len(b)]
-    assert len(pts) == 6 + 3  # shared corners written once per mesh
-    assert cells.max() == len(pts) - 1
-    rebuilt = pts[cells]
-    assert np.max(np.abs(rebuilt[ids == 0] - a.triangles)) <= 1e-9
-    assert np.max(np.abs(rebuilt[ids == 1] - b.triangles)) <= 1e-9
+    pvd = write_surfaces({"a": a, "b": b, "empty": TriMesh("empty", np.empty((0, 3, 3)))}, tmp_path / "geometry.pvd")
+    entries = read_pvd(pvd)
+    assert [(e["name"], e["part"], e["file"]) for e in entries] == [("a", "0", "geometry/a.vtu"), ("b", "1", "geometry/b.vtu")]
+    back = read_surfaces(pvd)
+    assert list(back) == ["a", "b"]
+    assert np.array_equal(back["a"].triangles, a.triangles) and np.array_equal(back["b"].triangles, b.triangles)
+    grid = meshio.read(tmp_path / "geometry" / "a.vtu")
+    assert len(grid.points) == 6  # shared corners written once
+    assert np.array_equal(grid.cell_data["surface_id"][0], np.zeros(len(a)))
+    assert np.allclose(grid.cell_data["normal"][0], a.normals, atol=0) and np.allclose(grid.cell_data["area"][0], a.areas, atol=0)
+    with pytest.raises(ValueError, match="one word"):
+        write_surfaces({"two words": b}, tmp_path / "x.pvd")
+
+
+def test_pvd_refuses_a_file_outside_its_folder(tmp_path):
+    from chutecli.paraview import read_pvd, write_pvd
+
+    pvd = write_pvd(tmp_path / "x.pvd", [{"file": "../elsewhere.vtu", "timestep": 0.5}])
+    with pytest.raises(ValueError, match="not a path inside"):
+        read_pvd(pvd)
+    (tmp_path / "y.pvd").write_text("<html/>")
+    with pytest.raises(ValueError, match="not a ParaView collection"):
+        read_pvd(tmp_path / "y.pvd")

@@ -29,11 +29,17 @@ def chromium(tmp_path: Path, url: str, *extra: str) -> subprocess.CompletedProce
     return subprocess.run(argv, capture_output=True, text=True, timeout=120, check=False)
 
 
+#: make demo's DEM run of the 5 t/h case (its tables and one steady frame).
+DEMO_DEM = CASES / "dem" / "results" / "uow_hood_table3_test2"
+
+
 @pytest.fixture(scope="module")
 def report(tmp_path_factory) -> Path:
+    """make demo's report, with its 3-D views: the only renders of the session (three)."""
     out = tmp_path_factory.mktemp("browser") / "report"
     res = CliRunner().invoke(cli, ["compare", str(HOOD_5TPH), str(CASES / "uow_hood_2mps_28tph.yaml"), "--out", str(out),
-                                   "--mu-e", "0.303", "--mu-e", "0.551"], catch_exceptions=False)
+                                   "--mu-e", "0.303", "--mu-e", "0.551", "--dem", str(DEMO_DEM), "--dem", "NONE",
+                                   "--views"], catch_exceptions=False)
     assert res.exit_code == 0, res.output
     return out
 
@@ -45,7 +51,58 @@ def test_dom_has_every_plot_loaded_and_no_console_errors(report, tmp_path):
     assert console == []
     body = re.search(r"<body[^>]*>", res.stdout)
     assert body and 'data-plots="ok"' in body.group(0)
-    assert res.stdout.count("<img ") == len(list(report.glob("*.png"))) == 4
+    # per case the 3-D transfer, the geometry and the velocity plot; the DEM frame of the 5 t/h case
+    assert res.stdout.count("<img ") == len(list(report.glob("*.png"))) == 7
+
+
+# Written into a copy of the report: once the page has loaded, each 3-D view drawn onto a
+# canvas by the browser and the standard deviation of its pixels' grey level measured there.
+PIXELS = """<script>
+window.addEventListener("load", function () {
+  var out = [];
+  document.querySelectorAll("#geometry figure.view-3d img").forEach(function (img) {
+    var c = document.createElement("canvas");
+    c.width = img.naturalWidth; c.height = img.naturalHeight;
+    var ctx = c.getContext("2d");
+    ctx.drawImage(img, 0, 0);
+    var d = ctx.getImageData(0, 0, c.width, c.height).data, n = 0, s = 0, s2 = 0;
+    for (var i = 0; i < d.length; i += 4 * 7) {
+      var g = (d[i] + d[i + 1] + d[i + 2]) / 3; n++; s += g; s2 += g * g;
+    }
+    var mean = s / n;
+    out.push({alt: img.alt, width: img.naturalWidth, height: img.naturalHeight, std: Math.sqrt(s2 / n - mean * mean)});
+  });
+  document.body.setAttribute("data-views", JSON.stringify(out));
+});
+</script>"""
+
+
+def test_the_3d_views_lead_the_geometry_section_and_are_not_blank(report, tmp_path):
+    """The geometry section opens with the 3-D views (the transfer of each case, then the DEM
+    frame); each is present, loaded and not blank in Chromium: the grey level of its pixels
+    varies (std above 5 of 255: a blank picture is 0, these are 20-50)."""
+    import html as html_lib
+    import json
+
+    page = (report / "report.html").read_text()
+    geometry = page[page.index('<section id="geometry">'):]
+    assert geometry.index('class="view-3d"') < geometry.index("_geometry.png")  # shown first
+    probe = report / "pixel_probe.html"
+    probe.write_text(page.replace("</body>", PIXELS + "</body>"))
+    try:
+        res = chromium(tmp_path, probe.as_uri(), "--dump-dom")
+    finally:
+        probe.unlink()
+    assert res.returncode == 0, res.stderr[-2000:]
+    found = re.search(r'data-views="([^"]*)"', res.stdout)
+    assert found, "the pixel probe did not run"
+    views = json.loads(html_lib.unescape(found.group(1)))
+    alts = [v["alt"] for v in views]
+    assert len(views) == 3 and sum(a.startswith("3-D view of the transfer") for a in alts) == 2, alts
+    assert any(a.startswith(f"DEM ({DEMO_DEM.name})") for a in alts), alts
+    for v in views:
+        assert (v["width"], v["height"]) == (1400, 900), v
+        assert v["std"] > 5, v
 
 
 def test_screenshot_of_the_default_report_is_not_blank(report, tmp_path):
