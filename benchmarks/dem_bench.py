@@ -149,6 +149,7 @@ def reduction_peak_mb(run_dir: Path) -> dict:
     from chutecli.analysis.dem_reduce import reduce_run
     from chutecli.dem.dumps import read_series
 
+    reduce_run(run_dir)  # once untraced: first-call allocations (imports, caches) are not the reduction's
     out = {"streaming": _traced_peak_mb(lambda: reduce_run(run_dir)),
            "samples_kept": _traced_peak_mb(lambda: reduce_run(run_dir, keep_samples=True)),
            "every_frame": _traced_peak_mb(lambda: list(read_series(run_dir / "dumps")))}

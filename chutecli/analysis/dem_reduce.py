@@ -21,7 +21,7 @@
   free stream), and the tables and the envelope are accumulated as the frames come:
   per 5 deg bin its count, mean, spread and extremes (:class:`~chutecli.analysis.binning.SpeedBins`),
   per envelope bin the free-stream points counted in z cells of ``ENVELOPE_Z_RESOLUTION_M``
-  (:class:`EnvelopeCounts`; each percentile within half a cell, 0.05 mm, of the exact one).
+  (:class:`EnvelopeCounts`; each percentile within half a cell, 0.125 mm, of the exact one).
   Memory is two frames plus the bins, whatever the length of the run (``make bench``
   measures the peak), plus one number per particle that has met a surface (its x).
 * **Samples kept** on request (``keep_samples=True``): the individual liner-layer
@@ -78,9 +78,11 @@ ENVELOPE_MIN_BIN_M = 0.01
 ENVELOPE_MIN_POINTS = 20
 ENVELOPE_MIN_BIN_POINTS = 10
 #: Height of the z cells the streaming envelope counts points in [m]: a percentile read from
-#: the counts lies within half a cell (0.05 mm) of the exact one, 200 times below the 10 mm
+#: the counts lies within half a cell (0.125 mm) of the exact one, 80 times below the 10 mm
 #: the envelope is validated to across coarse-graining factors (docs/coarse-graining.md).
-ENVELOPE_Z_RESOLUTION_M = 1e-4
+#: Finer cells cost memory (0.1 mm: 11 MB against 6 MB on the 35 t/h trajectory at k = 2,
+#: docs/benchmarks-dem.md) for an accuracy no comparison uses.
+ENVELOPE_Z_RESOLUTION_M = 2.5e-4
 #: Dump columns the reduction reads.
 REQUIRED_COLUMNS = ("id", "x", "y", "z", "vx", "vz", "mass")
 
@@ -334,7 +336,7 @@ class EnvelopeCounts:
     z_resolution_m : height of the z cells [m]
     """
 
-    #: z cells per x bin in the packed key (z up to ±2^31 cells, ±215 km at 0.1 mm).
+    #: z cells per x bin in the packed key (z up to ±2^31 cells, ±540 km at 0.25 mm).
     _CELLS = 2 ** 32
 
     def __init__(self, bin_width_m: float, z_resolution_m: float = ENVELOPE_Z_RESOLUTION_M) -> None:
@@ -348,11 +350,15 @@ class EnvelopeCounts:
             return
         ix = np.floor(np.asarray(x) / self.bin_width_m).astype(np.int64)
         iz = np.floor(np.asarray(z) / self.z_resolution_m).astype(np.int64) + self._CELLS // 2
-        keys, cell = np.unique(np.concatenate([self._keys, ix * self._CELLS + iz]), return_inverse=True)
-        # float weights count exactly up to 2^53 points
-        self._counts = np.bincount(cell, np.concatenate([self._counts, np.ones(ix.size, dtype=np.int64)]),
-                                   minlength=keys.size).astype(np.int64)
-        self._keys = keys
+        keys, counts = np.unique(ix * self._CELLS + iz, return_counts=True)
+        # merged into the sorted cells in place where they exist, inserted where they are new
+        at = np.searchsorted(self._keys, keys)
+        known = at < self._keys.size
+        known[known] = self._keys[at[known]] == keys[known]
+        np.add.at(self._counts, at[known], counts[known])
+        if not known.all():
+            self._keys = np.insert(self._keys, at[~known], keys[~known])
+            self._counts = np.insert(self._counts, at[~known], counts[~known])
 
     @property
     def n_points(self) -> int:

@@ -34,7 +34,7 @@ def kept(tmp_path_factory):
 def test_envelope_from_counts_is_within_half_a_cell_of_the_exact_percentiles(kept):
     """Per x bin, the 1st and 99th percentile of the kept free-stream points by np.percentile
     (the exact, in-memory definition) against the envelope the reduction read from its counts.
-    Tolerance: half a z cell (ENVELOPE_Z_RESOLUTION_M / 2 = 0.05 mm), the bound of the
+    Tolerance: half a z cell (ENVELOPE_Z_RESOLUTION_M / 2 = 0.125 mm), the bound of the
     method (each order statistic is taken at its cell's centre), plus float rounding."""
     fp, env = kept.free_points, kept.envelope
     assert env is not None and len(fp) > 200
