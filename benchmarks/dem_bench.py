@@ -244,13 +244,15 @@ def main() -> None:
                   f"the samples kept, {m['every_frame']:.1f} MB holding every frame; largest frame "
                   f"{m['largest_frame']:.1f} MB (streaming peak = {m['streaming'] / m['largest_frame']:.1f} frames)")
 
-        # the 5 mm, 2 t/h transfer on 2 processes
-        transfer = ROOT / "cases" / "dem" / "bench_transfer_5mm_2tph.yaml"
-        if mpirun and transfer.is_file():
-            t = timed(CHUTE + ["dem", "run", str(transfer), "--out", str(tmp / "t5"), "--np", "2"])
-            m = json.loads((tmp / "t5" / "run.json").read_text())
-            print(f"5 mm, 2 t/h transfer, {m['duration_s']:g} s simulated, 2 processes: {t:.1f} s wall "
-                  f"(run and analysis; engine {m['wall_time_s']:.1f} s, {m['final_atoms']} particles at the end)")
+        # the 5 mm, 2 t/h transfer on 2 processes, full size and coarse-grained (k = 1.5)
+        for name in ("bench_transfer_5mm_2tph", "bench_transfer_5mm_2tph_cg1p5"):
+            transfer = ROOT / "cases" / "dem" / f"{name}.yaml"
+            if mpirun and transfer.is_file():
+                t = timed(CHUTE + ["dem", "run", str(transfer), "--out", str(tmp / name), "--np", "2"])
+                m = json.loads((tmp / name / "run.json").read_text())
+                print(f"{name}: {m['duration_s']:g} s simulated, 2 processes, k = {m.get('coarse_graining', 1.0):g}: "
+                      f"{t:.1f} s wall, {LAST_CPU_S[0]:.1f} s CPU (run and analysis; engine {m['wall_time_s']:.1f} s, "
+                      f"{m['final_atoms']} particles at the end); load {os.getloadavg()[0]:.1f}")
 
     # the full-scale runs, as recorded
     for name in RECORDED_FULL_SCALE:
