@@ -40,9 +40,22 @@ def screening_time(repeats: int = 3) -> tuple[float, str, int]:
     return best, verdict, evaluations
 
 
+def _children_cpu_s() -> float:
+    import resource
+
+    r = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return r.ru_utime + r.ru_stime
+
+
+#: CPU seconds of the last :func:`_timed` command and its children (LIGGGHTS included): on a
+#: shared machine the wall time says how loaded it was, the CPU time what the work costs.
+LAST_CPU_S: list[float] = [0.0]
+
+
 def _timed(cmd: list[str]) -> float:
-    t = time.perf_counter()
+    t, c = time.perf_counter(), _children_cpu_s()
     subprocess.run(cmd, cwd=ROOT, check=True, stdout=subprocess.DEVNULL)
+    LAST_CPU_S[0] = _children_cpu_s() - c
     return time.perf_counter() - t
 
 
@@ -76,34 +89,50 @@ def resolve_two_points(jobs: int = 2) -> dict:
     out.mkdir(parents=True)
     cases = ["cases/diagnose/smoke_transfer.yaml", "cases/diagnose/smoke_transfer_10tph.yaml"]
     times = {}
-    t = time.perf_counter()
+    t, c = time.perf_counter(), _children_cpu_s()
     for i, case in enumerate(cases):
         subprocess.run(CHUTE + ["dem", "run", case, "--out", str(out / f"base{i}")], cwd=ROOT, check=True,
                        stdout=subprocess.DEVNULL)
         subprocess.run(CHUTE + ["synth", case, "--out", str(out / f"synth{i}"), "--effect", "air_drag=1.0", "--seed", "3"],
                        cwd=ROOT, check=True, stdout=subprocess.DEVNULL)
     times["baselines and recordings (4 DEM runs)"] = time.perf_counter() - t
+    times["... their CPU time"] = _children_cpu_s() - c
     cmd = CHUTE + ["diagnose", *[str(out / f"synth{i}" / "case.yaml") for i in range(2)]]
     for i in range(2):
         cmd += ["--dem", str(out / f"base{i}")]
     times["chute diagnose --resolve (screening + DEM stage)"] = _timed(
         cmd + ["--out", str(out / "diagnosis"), "--resolve", "--jobs", str(jobs)])
+    times["... its CPU time (all processes; / 2 = the wall time on 2 idle cores at best)"] = LAST_CPU_S[0]
+    import os
+
+    times["load average (1 min) at the end"] = f"{os.getloadavg()[0]:.1f} on {os.cpu_count()} cores"
     import json
 
     d = json.loads((out / "diagnosis" / "diagnosis.json").read_text())
     times["verdict (resolve; screening)"] = f"{d['verdict']}; {(d.get('resolve') or {}).get('screening_verdict')}"
     times["screening_s (inside diagnose)"] = d["screening_s"]
+    times["DEM runs of the resolve stage"] = len((d.get("resolve") or {}).get("candidates") or []) and sum(
+        len(c["values_run"]) - 1 for c in d["resolve"]["candidates"]) * 2
     return times
 
 
-def main() -> None:
-    t, verdict, _ = screening_time()
-    print(f"  analytic screening, Table 2 (2 operating points, 18 bins, 6 effects): {t:.1f} s (verdict {verdict})")
-    for k, v in full_with_dem().items():
-        print(f"  {k}: {v:.1f} s" if isinstance(v, float) else f"  {k}: {v}")
-    print("  --resolve on the two smoke operating points:")
-    for k, v in resolve_two_points().items():
-        print(f"    {k}: {v:.1f} s" if isinstance(v, float) else f"    {k}: {v}")
+def main(argv=None) -> None:
+    import argparse
+
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--only", choices=["screening", "confirm", "resolve"], nargs="+",
+                    default=["screening", "confirm", "resolve"])
+    args = ap.parse_args(argv)
+    if "screening" in args.only:
+        t, verdict, _ = screening_time()
+        print(f"  analytic screening, Table 2 (2 operating points, 18 bins, 6 effects): {t:.1f} s (verdict {verdict})")
+    if "confirm" in args.only:
+        for k, v in full_with_dem().items():
+            print(f"  {k}: {v:.1f} s" if isinstance(v, float) else f"  {k}: {v}")
+    if "resolve" in args.only:
+        print("  --resolve on the two smoke operating points:")
+        for k, v in resolve_two_points().items():
+            print(f"    {k}: {v:.1f} s" if isinstance(v, float) else f"    {k}: {v}")
 
 
 if __name__ == "__main__":

@@ -3,7 +3,7 @@
     python benchmarks/diagnose_proof.py [--cases CASE ...] [--effects NAME ...] [--seeds 3] [--nulls 5]
                                         [--null-dem-runs N] [--strength NAME=VALUE ...] [--jobs 1] [--fresh]
                                         [--strength-scales 0.5 1.0] [--truth-decks mesh timestep insertion]
-                                        [--resolve [--resolve-top 3] [--resolve-points 2]]
+                                        [--resolve [--resolve-top 3] [--resolve-points 2]] [--synth-only] [--only-made]
 
 Issue 10's hard version: ``--truth-decks`` makes every synthetic recording with a *perturbed*
 deck (:data:`TRUTH_DECKS`: coarser mesh facets, half the time step, a longer feed belt after
@@ -587,6 +587,11 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
                     help="strengths as shares of the way from each effect's null to STRENGTHS (e.g. 0.5 1.0)")
     ap.add_argument("--truth-decks", nargs="+", default=["own"], choices=list(TRUTH_DECKS),
                     help="decks the truth is made with, cycled over the seeds (the baseline is always 'own')")
+    ap.add_argument("--synth-only", action="store_true",
+                    help="make the synthetic recordings' DEM runs and stop (a later run with the same plan reuses them)")
+    ap.add_argument("--only-made", action="store_true",
+                    help="diagnose only the planned recordings an earlier run already made; make no new DEM run "
+                         "(a proof cut short by its time budget, scored on what exists)")
     ap.add_argument("--resolve", action="store_true", help="diagnose with the DEM stage (chute diagnose --resolve)")
     ap.add_argument("--resolve-top", type=int, default=3)
     ap.add_argument("--resolve-points", type=int, default=2, help="DEM values per candidate besides the baseline")
@@ -618,6 +623,10 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         print(f"[{case_path.stem}] baseline: {base['wall_time_s']:.1f} s, zones {', '.join(base['zones'])}", flush=True)
         jobs = plan(case_path, case, out, args.effects, strengths, args.seeds, args.nulls, args.null_dem_runs,
                     args.strength_scales, args.truth_decks)
+        if args.only_made:
+            made = [j for j in jobs if (j.out / "truth.json").is_file() and (j.out / "case.yaml").is_file()]
+            print(f"[{case_path.stem}] --only-made: {len(made)} of {len(jobs)} planned recordings exist", flush=True)
+            jobs = made
         all_jobs[case_path.stem] = jobs
         running = [j for j in jobs if j.dem_from is None]
         resampled = [j for j in jobs if j.dem_from is not None]
@@ -626,6 +635,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
                 print(f"[{case_path.stem}] synth {j.out.name}: {j.error or f'{j.synth_wall_s:.0f} s'}", flush=True)
         for j in resampled:
             synth(j, args.fresh)
+        if args.synth_only:
+            continue
         with ThreadPoolExecutor(max(1, args.jobs)) as pool:
             for j, diagnosis in pool.map(lambda j: diagnose(j, Path(base["directory"]), args.diagnose_timeout), jobs):
                 r = record_from_diagnosis(j, diagnosis, dem_reused=j.dem_from is not None)
@@ -634,6 +645,9 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
                 print(f"[{case_path.stem}] {j.out.name}: verdict {r.verdict}"
                       + (f" ({r.error})" if r.error else ""), flush=True)
 
+    if args.synth_only:
+        print(f"synthetic recordings made in {args.out} ({time.monotonic() - t_start:.0f} s); no diagnosis (--synth-only)")
+        return 0
     if args.joint and len(all_jobs) > 1:
         names = list(all_jobs)
         by_key = [{(j.truth, j.seed): j for j in all_jobs[n]} for n in names]

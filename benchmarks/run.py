@@ -109,7 +109,7 @@ def main() -> None:
     print("\nchute diagnose (screening on Table 2; a full diagnosis with DEM confirmation on the smoke case):")
     from benchmarks.diagnose_bench import main as diagnose_main
 
-    diagnose_main()
+    diagnose_main([])
 
     print("\nchute calibrate, one default calibration of material.rolling_friction (--jobs 2; several minutes):")
     from benchmarks.calibration_recovery import one_calibration

@@ -129,6 +129,45 @@ def candidate_rows(d: Diagnosis) -> list[dict]:
     return rows
 
 
+RESOLVE_COLUMNS = [
+    ("effect", "effect"), ("runs", "DEM values run"), ("emulator", "emulator"), ("screening_value", "screening value"),
+    ("value", "DEM value"), ("interval", "95 % interval"), ("chi2_baseline", "χ² baseline run"), ("chi2", "χ² fitted"),
+    ("p_value", "LRT p"), ("delta_bic", "ΔBIC"), ("heldout_rmse_before", "held-out RMSE before [σ]"),
+    ("heldout_rmse_after", "after [σ]"), ("probability", "posterior"), ("accepted", "accepted"),
+    ("meaning", "meaning"), ("why", "rejected because"),
+]
+
+
+def resolve_section(resolve: dict | None) -> dict:
+    """The DEM stage (``--resolve``) for the report: its verdict beside the screening's, and per
+    candidate its DEM refit (chi-square, likelihood ratio, BIC, held-out bins, posterior)."""
+    from chutecli.report.html import _num
+
+    if not resolve:
+        return {}
+    rows = []
+    for c in resolve.get("candidates", []):
+        lo, hi = c["interval"]
+        rows.append({
+            "effect": c["effect"], "runs": ", ".join(f"{v:.4g}" for v in c["values_run"]), "emulator": c["emulator"],
+            "screening_value": c["screening_value"], "value": c["value"], "interval": f"{lo:.4g} – {hi:.4g}",
+            "chi2_baseline": c["chi2_baseline"], "chi2": c["chi2"], "p_value": c["p_value"], "delta_bic": c["delta_bic"],
+            "heldout_rmse_before": c["heldout_rmse_before"], "heldout_rmse_after": c["heldout_rmse_after"],
+            "probability": c.get("probability"), "accepted": "yes" if c["accepted"] else "no", "meaning": c["meaning"],
+            "why": "; ".join(c["rejected_because"]),
+        })
+    separating = resolve.get("separating_measurement") or {}
+    return {
+        "verdict": resolve.get("verdict"), "screening_verdict": resolve.get("screening_verdict"),
+        "reason": resolve.get("verdict_reason") or resolve.get("note", ""),
+        "groups": " | ".join(" or ".join(g) for g in resolve.get("indistinguishable") or []),
+        "screening_groups": " | ".join(" or ".join(g) for g in resolve.get("screening_indistinguishable") or []),
+        "bins": resolve.get("bins"), "chi2_baseline": _num(resolve.get("chi2_baseline")),
+        "head": [h for _, h in RESOLVE_COLUMNS], "rows": [[_num(r[k]) for k, _ in RESOLVE_COLUMNS] for r in rows],
+        "separating": separating.get("measurement", ""), "notes": resolve.get("notes", []),
+    }
+
+
 def diagnosis_section(d: Diagnosis, plots: list[Plot], confirmation: dict | None = None) -> dict:
     """What the report template's diagnosis section shows."""
     from chutecli.report.html import _num
@@ -149,6 +188,7 @@ def diagnosis_section(d: Diagnosis, plots: list[Plot], confirmation: dict | None
         "plots": plots,
         "notes": d.notes,
         "confirmation": confirmation or {},
+        "resolve": resolve_section(d.resolve),
         "tests": f"{len(d.obs)} bins; χ² = {d.chi2_base:.1f} (p = {d.global_p:.3g}); scan p = {d.scan_p:.3g}",
     }
 

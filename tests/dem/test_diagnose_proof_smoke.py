@@ -65,6 +65,18 @@ def test_concealed_drag_is_named_and_recovered(runs, tmp_path):
     assert dem["air_drag"]["chi2"] < dem["air_drag"]["chi2_baseline"]
     assert sum(r["probabilities"].values()) == pytest.approx(1.0)
     assert r["verdict"] == d["verdict"]
+    # the report shows the DEM stage: its verdict beside the screening's, one row per candidate
+    # with the DEM refit's chi-square (baseline run and fitted) as diagnosis.json has them
+    from chutecli.report.html import _num
+
+    html = (tmp_path / "d" / "report.html").read_text()
+    table = html.split('id="diagnosis-resolve"', 1)[1].split("</section>", 1)[0]
+    assert f"<td class=\"text\">{r['screening_verdict']}</td>" in table and f"<b>{r['verdict']}</b>" in table
+    rows = table.split('id="resolve-candidates"', 1)[1].split("</table>", 1)[0].split("<tr>")[2:]
+    assert len(rows) == len(dem)
+    for row, c in zip(rows, r["candidates"]):
+        assert row.startswith(f"<td class=\"text\">{c['effect']}</td>")
+        assert f">{_num(c['chi2_baseline'])}<" in row and f">{_num(c['chi2'])}<" in row
     fit = {c["effect"]: c for c in d["candidates"]}["air_drag"]
     # strength 2 (terminal velocity 4.7 m/s) concealed; the DEM's drag and the surrogate's
     # differ in detail, so the check is that the 95 % interval holds it or the estimate is
