@@ -4,6 +4,7 @@ errors, every plot loaded, and a screenshot that is not a blank page."""
 from __future__ import annotations
 
 import os
+import json
 import re
 import shutil
 import subprocess
@@ -127,7 +128,10 @@ def test_diagnosis_report_shows_its_section_and_every_plot(tmp_path):
     assert [line for line in page.stderr.splitlines() if "CONSOLE" in line] == []
     body = re.search(r"<body[^>]*>", page.stdout)
     assert body and 'data-plots="ok"' in body.group(0)
-    assert 'id="diagnosis"' in page.stdout and "Diagnosis: verdict air_drag" in page.stdout
+    # the section shows the verdict diagnosis.json holds, whichever it is: this test is about the
+    # page, the verdict on Table 2 is tested in tests/analysis
+    verdict = json.loads((out / "diagnosis.json").read_text())["verdict"]
+    assert 'id="diagnosis"' in page.stdout and f"Diagnosis: verdict {verdict}" in page.stdout
     assert page.stdout.count("<img ") == len(list(out.glob("*.png")))
 
 
