@@ -53,6 +53,8 @@ LINER_COLUMNS = ("mesh", "facet", "x_m", "y_m", "z_m", "theta_deg", "area_m2", "
                  "normal_pressure_se_pa", "shear_stress_pa", "wear_power_wm2", "samples")
 #: The files :func:`write_liner_outputs` writes into a run folder.
 LINER_FILES = ("liners.csv", "liners.vtu", "liners.png")
+#: Width of the arc over which the DEM's impact force is summed [deg] (1 deg bins).
+IMPACT_WINDOW_DEG = 10
 #: Fewest liner dumps in the steady window for a map.
 MIN_LINER_SAMPLES = 3
 
@@ -156,6 +158,10 @@ class LinerMaps:
     #: Per mesh: the largest |per-facet sum − engine total| over the window's dumps [N],
     #: the largest engine total [N], and the dumps compared.
     force_check: dict[str, dict] = field(default_factory=dict)
+    #: Roberts' counterparts from the run's case (:meth:`chutecli.predict.transfer.TransferFlow.liner_loads`),
+    #: and per zone the (θ, normal pressure) curve drawn beside the DEM; empty when the case cannot be read.
+    analytic: dict = field(default_factory=dict)
+    analytic_curves: dict = field(default_factory=dict)
 
     def peaks(self) -> dict[str, dict]:
         """Per mesh: the peak normal pressure and wear power, and where they are (θ, y)."""
@@ -170,8 +176,22 @@ class LinerMaps:
             out[str(mesh)] = entry
         return out
 
+    def impact_forces(self) -> dict[str, float]:
+        """Per strip (hood, spoon): the normal force over its most loaded 10 deg [N], the DEM's
+        counterpart of the analytic impact force (the stream's footprint, however it is spread)."""
+        out = {}
+        for mesh in ("hood", "spoon"):
+            rows = self.facets[self.facets["mesh"] == mesh]
+            if rows.empty:
+                continue
+            force = (rows["normal_pressure_pa"] * rows["area_m2"]).groupby(rows["theta_deg"].round(0)).sum()
+            window = force.rolling(IMPACT_WINDOW_DEG, min_periods=1, center=True).sum()
+            out[mesh] = {"force_n": float(window.max()), "theta_deg": float(window.idxmax())}
+        return out
+
     def summary(self) -> dict:
         return {"steady_window_s": list(self.steady_window_s), "peaks": self.peaks(), "force_check": self.force_check,
+                "impact_force_n": self.impact_forces(), "analytic": self.analytic,
                 "wear_units": "Finnie wear power per unit Finnie constant [W/m2]; times k [m3/J] a wear depth rate [m/s]"}
 
 
@@ -260,8 +280,27 @@ def write_liner_outputs(maps: LinerMaps, directory: str | Path) -> list[Path]:
     directory = Path(directory)
     files = [write_csv(directory / "liners.csv", maps.facets)]
     files.append(atomic_write(directory / "liners.vtu", lambda p: _write_vtu(maps, p)))
-    files.append(atomic_write(directory / "liners.png", lambda p: plot_liner_maps(maps.facets, p)))
+    curves = {"normal_pressure_pa": maps.analytic_curves} if maps.analytic_curves else None
+    files.append(atomic_write(directory / "liners.png", lambda p: plot_liner_maps(maps.facets, p, analytic=curves)))
     return files
+
+
+def add_analytic(maps: LinerMaps, case_source: Optional[str]) -> LinerMaps:
+    """Attach Roberts' liner loads of the run's case to ``maps`` (nothing when the case cannot be read)."""
+    from chutecli.errors import ChuteError
+    from chutecli.predict.transfer import predict_flow
+    from chutecli.spec.loader import load_case
+
+    if not case_source or not Path(case_source).is_file():
+        return maps
+    try:
+        flow = predict_flow(load_case(case_source))
+    except (ChuteError, ValueError):
+        return maps  # a case the analytic model refuses: the DEM maps stand alone
+    maps.analytic = flow.liner_loads()
+    rho_b = flow.case.material.bulk_density_kgm3
+    maps.analytic_curves = {z.zone: z.curve(z.normal_pressure_pa(rho_b)) for z in flow.zones}
+    return maps
 
 
 def _write_vtu(maps: LinerMaps, path: Path) -> None:

@@ -56,6 +56,8 @@ def plot_sweep_output(table: pd.DataFrame, keys: list[str], output: str, path: P
     x_key = keys[0]
     others = keys[1:]
     ok = table[table["status"] == "ok"]
+    # a list-valued key (a spoon's centre_m) groups as a tuple: pandas cannot hash lists
+    ok = ok.assign(**{k: ok[k].map(lambda v: tuple(v) if isinstance(v, list) else v) for k in others})
     groups = ok.groupby(others, dropna=False) if others else [((), ok)]
     for label, group in groups:
         g = group.sort_values(x_key)

@@ -403,10 +403,35 @@ def _row_from_summary(engine: str, summary: dict) -> dict[str, Any]:
         rc = zones.get("receiving_conveyor")
         if rc:
             row["landing_v_along_belt_mps"] = rc.get("landing_speed_along_belt_mps")
+        for zone, loads in (summary.get("liner_loads") or {}).items():
+            row[f"{zone}_impact_pressure_pa"] = loads.get("impact_pressure_pa")
+            row[f"{zone}_peak_arc_pressure_pa"] = loads.get("peak_arc_pressure_pa")
     else:
         mb = summary.get("mass_balance", {})
         row["lost_share"] = mb.get("lost_share")
         row["wall_time_s"] = summary.get("wall_time_s")
+        row.update(_dem_load_columns(summary))
+    return row
+
+
+def _dem_load_columns(summary: dict) -> dict[str, Any]:
+    """Per DEM run: peak normal pressure and Finnie wear power on hood and spoon (and where), the
+    receiving belt's centring offset and spill share (chutecli.analysis.liners, .belt_load)."""
+    row: dict[str, Any] = {}
+    peaks = (summary.get("liners") or {}).get("peaks", {})
+    for zone in ZONES:
+        p = peaks.get(zone)
+        if not p:
+            continue
+        row[f"{zone}_peak_pressure_pa"] = p["normal_pressure_pa"]["peak"]
+        row[f"{zone}_peak_pressure_theta_deg"] = p["normal_pressure_pa"]["theta_deg"]
+        row[f"{zone}_peak_wear_power_wm2"] = p["wear_power_wm2"]["peak"]
+        row[f"{zone}_peak_wear_theta_deg"] = p["wear_power_wm2"]["theta_deg"]
+    belt = summary.get("belt_load")
+    if belt:
+        row["belt_centroid_offset_m"] = belt.get("centroid_offset_m")
+        row["belt_centroid_offset_se_m"] = belt.get("centroid_offset_se_m")
+        row["belt_spill_share"] = belt.get("spill_share")
     return row
 
 

@@ -217,13 +217,14 @@ def _xz_to_xyz(points_xz: NDArray[np.float64], y: ArrayLike) -> NDArray[np.float
     return np.column_stack([points_xz[:, 0], y, points_xz[:, 1]])
 
 
-def extrude_xz(name: str, points_xz: ArrayLike, half_width_m: ArrayLike) -> TriMesh:
+def extrude_xz(name: str, points_xz: ArrayLike, half_width_m: ArrayLike, lanes: int = 1) -> TriMesh:
     """Extrude a polyline in the (x, z) plane across y, from −b to +b.
 
     ``half_width_m`` is one value or one per polyline point (a tapering strip: each
     segment becomes a trapezoid, which is planar).  With the polyline in travel order
     the normals point to the left of travel in (x, z), i.e. (−t_z, t_x): up for a belt
-    running in +x.
+    running in +x.  ``lanes`` splits the strip across y into that many equal lanes (two
+    triangles per segment and lane), so that loads on it can be told apart across the width.
     """
     p = np.asarray(points_xz, dtype=float)
     if p.ndim != 2 or p.shape[1] != 2:
@@ -231,7 +232,11 @@ def extrude_xz(name: str, points_xz: ArrayLike, half_width_m: ArrayLike) -> TriM
     b = np.broadcast_to(np.asarray(half_width_m, dtype=float), p.shape[:1])
     if np.any(b <= 0):
         raise ValueError("half widths must be > 0")
-    return ruled_strip(name, _xz_to_xyz(p, -b), _xz_to_xyz(p, b))
+    if lanes < 1:
+        raise ValueError("lanes must be at least 1")
+    edges = [b * (-1.0 + 2.0 * k / lanes) for k in range(lanes + 1)]
+    strips = [ruled_strip(name, _xz_to_xyz(p, lo), _xz_to_xyz(p, hi)) for lo, hi in zip(edges[:-1], edges[1:])]
+    return strips[0] if lanes == 1 else merge(name, strips)
 
 
 def sector_wall(name: str, outer_xz: ArrayLike, inner_xz: ArrayLike, y_m: ArrayLike) -> TriMesh:

@@ -13,7 +13,8 @@
     The belt circle (radius R_b = D/2 + belt thickness) as a full facetted cylinder of
     the belt's width, one vertex on the tangent point; normals outward.
 ``hood`` / ``hood_sides``
-    The hood arc θ_start → θ_end (point = c + R(cos θ, sin θ)) across its width, normals
+    The hood arc θ_start → θ_end (point = c + R(cos θ, sin θ)) across its width in
+    ``LINER_LANES`` lanes (two triangles per facet angle and lane), normals
     towards the centre (facing the stream on the concave side); two side walls at
     y = ±W/2, each the annular sector between R − h and R (h = ``dem.side_wall_height_m``),
     normals towards y = 0.  ``exit_straight_m`` adds the tangent straight to both.
@@ -56,6 +57,7 @@ from chutecli.spec.model import Case, Hood, Spoon
 
 __all__ = [
     "MESH_NAME",
+    "LINER_LANES",
     "RECEIVING_UPSTREAM_M",
     "RECEIVING_PULLEY_OFFSET_M",
     "chord_tolerance_m",
@@ -69,6 +71,9 @@ __all__ = [
 
 #: LIGGGHTS mesh ids are built from the names: lower-case letters and underscores.
 MESH_NAME = re.compile(r"^[a-z_]+$")
+#: Hood and spoon strips are split into this many lanes across their width, so that the
+#: DEM liner maps (chutecli.analysis.liners) resolve where across the chute the load falls.
+LINER_LANES = 6
 #: The receiving belt starts this far upstream of the last chute's exit [m] ...
 RECEIVING_UPSTREAM_M = 0.3
 #: ... or, without hood and spoon, this far downstream of the pulley centre [m].
@@ -140,7 +145,7 @@ def _arc_meshes(kind: str, arc: Hood | Spoon, case: Case) -> tuple[TriMesh, TriM
         inner = np.vstack([inner, inner[-1] + t])
         width = np.append(width, width[-1])
     half = width / 2
-    strip = orient_facets(extrude_xz(kind, outer, half), _inward(arc.centre_m))
+    strip = orient_facets(extrude_xz(kind, outer, half, lanes=LINER_LANES), _inward(arc.centre_m))
     walls = []
     for side in (1.0, -1.0):
         wall = sector_wall(f"{kind}_sides", outer, inner, side * half)

@@ -14,6 +14,7 @@ feeds which model.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from typing import Optional
@@ -26,6 +27,7 @@ from chutecli.errors import CaseError
 from chutecli.geometry.arcs import arc_point, first_impact, flow_direction
 from chutecli.physics import chute_flow as cf
 from chutecli.physics.flight import fly_states
+from chutecli.physics.liner_loads import impact_normal_force_n, impact_pressure_pa
 from chutecli.predict.trajectory import material_terminal_velocity, stream_launch, stream_width, study_trajectories
 from chutecli.spec.model import Case
 
@@ -103,6 +105,15 @@ class ZoneFlow:
     straight_exit_speed_mps: float = math.nan
     #: (from, to) angles [deg] over which the stream flew clear of the surface.
     airborne_deg: tuple = ()
+    #: Wall reaction per unit mass N/m [m/s²] at each sample (v²/R and the weight's normal part).
+    normal_accel_mps2: np.ndarray = field(default_factory=lambda: np.array([]))
+    #: The stream's impact angle to the surface [deg] from the computed trajectory, also when the entry is measured.
+    trajectory_incidence_deg: float = math.nan
+
+    def normal_pressure_pa(self, bulk_density_kgm3: float) -> np.ndarray:
+        """Roberts' normal pressure on the liner at each sample [Pa]: ρ_b H N/m = (ṁ / (B v)) (v²/R + g_n)
+        (:func:`chutecli.physics.liner_loads.arc_normal_pressure_pa` with H = ṁ / (ρ_b B v)); 0 where the stream flies."""
+        return np.maximum(bulk_density_kgm3 * self.depth_m * self.normal_accel_mps2, 0.0)
 
     def on_surface(self, theta_deg: np.ndarray) -> np.ndarray:
         """True where the stream rides the surface: between entry and exit, outside every flight."""
@@ -219,7 +230,31 @@ class TransferFlow:
                 "landing_speed_mps": float(math.hypot(self.landing.vx_mps[-1], self.landing.vz_mps[-1])),
                 "landing_speed_along_belt_mps": self.landing_speed_along_belt_mps,
             }
+        out["liner_loads"] = self.liner_loads()
         out["checks"] = [c.as_dict() for c in self.checks]
+        return out
+
+    def liner_loads(self) -> dict:
+        """Per zone, the analytic liner loads (:mod:`chutecli.physics.liner_loads`): the impact pressure of
+        the stream where it meets the surface (momentum flux over the footprint, no rebound) and the
+        peak of Roberts' normal pressure along the arc, with where they are."""
+        rho_b = self.case.material.bulk_density_kgm3
+        mdot = self.case.feed_conveyor.mass_flow_kgs
+        out = {}
+        for zone in self.zones:
+            entry = {}
+            speed = zone.impact_speed_mps if math.isfinite(zone.impact_speed_mps) else zone.entry_speed_mps
+            angle = zone.incidence_deg if math.isfinite(zone.incidence_deg) else zone.trajectory_incidence_deg
+            if math.isfinite(angle) and 0 < angle <= 90 and speed > 0:
+                force = impact_normal_force_n(mdot, speed, angle)
+                entry.update(impact_theta_deg=zone.entry_theta_deg, impact_speed_mps=speed, impact_angle_deg=angle,
+                             impact_normal_force_n=force,
+                             impact_pressure_pa=impact_pressure_pa(force, mdot / (rho_b * speed), angle))
+            if zone.normal_accel_mps2.size == zone.theta_deg.size and zone.theta_deg.size:
+                p = zone.normal_pressure_pa(rho_b)
+                i = int(np.nanargmax(p))
+                entry.update(peak_arc_pressure_pa=float(p[i]), peak_arc_theta_deg=float(zone.theta_deg[i]))
+            out[zone.zone] = entry
         return out
 
     def describe(self) -> list[str]:
@@ -408,6 +443,7 @@ def _flow_on(case: Case, kind: str, theta0: float, v0: float, source: str, v_bef
         width_m=float(np.nanmin(cat("width_m"))),
         straight_exit_speed_mps=straight,
         airborne_deg=tuple(airborne),
+        normal_accel_mps2=cat("normal_accel_mps2"),
     )
 
 
@@ -478,14 +514,17 @@ def predict_flow(case: Case, recordings=None, upstream: Optional[TransferFlow] =
         entry = case.chute_flow.hood_entry
         if entry is not None:
             theta0, v0, source, before, incidence = entry.theta_deg, entry.speed_mps, "measured", math.nan, math.nan
+            computed_incidence = math.nan
             try:
-                result.discharge = _impact_on(case, "hood", discharge)[4]
+                _, _, _, computed_incidence, result.discharge = _impact_on(case, "hood", discharge)
             except CaseError:
                 pass  # a measured entry needs no computed impact
         else:
             theta0, v0, before, incidence, result.discharge = _impact_on(case, "hood", discharge)
             source = "computed"
         result.hood = _flow_on(case, "hood", theta0, v0, source, before, incidence, _recorded_angles(recordings, "hood"))
+        if entry is not None:
+            result.hood = dataclasses.replace(result.hood, trajectory_incidence_deg=computed_incidence)
         previous = exit_state(case, result.hood)
     return _from_hood(case, result, previous, (x0, z0, vx0, vz0), drag, recordings)
 
@@ -498,8 +537,9 @@ def _from_hood(case: Case, result: TransferFlow, previous, launch, drag, recordi
         fall = free_flight(*start, drag)
         if entry is not None:
             theta0, v0, source, before, incidence = entry.theta_deg, entry.speed_mps, "measured", math.nan, math.nan
+            computed_incidence = math.nan
             try:
-                fall = _impact_on(case, "spoon", fall)[4]
+                _, _, _, computed_incidence, fall = _impact_on(case, "spoon", fall)
             except CaseError:
                 pass  # a measured entry needs no computed impact
         else:
@@ -510,6 +550,8 @@ def _from_hood(case: Case, result: TransferFlow, previous, launch, drag, recordi
         else:
             result.discharge = fall
         result.spoon = _flow_on(case, "spoon", theta0, v0, source, before, incidence, _recorded_angles(recordings, "spoon"))
+        if entry is not None:
+            result.spoon = dataclasses.replace(result.spoon, trajectory_incidence_deg=computed_incidence)
         previous = exit_state(case, result.spoon)
 
     if case.receiving_conveyor is not None and previous is not None:

@@ -53,12 +53,12 @@ def write_flow_outputs(result, recordings, out: Path) -> list[Path]:
 
 def _liner_outputs(result) -> list[Path]:
     """liners.csv, liners.vtu and liners.png of a run whose deck tracked the liners (none for older runs)."""
-    from chutecli.analysis.liners import reduce_liners, write_liner_outputs
+    from chutecli.analysis.liners import add_analytic, reduce_liners, write_liner_outputs
 
     maps = reduce_liners(result.directory, result.manifest, result.steady_from_s, result.steady_to_s)
     if maps is None:
         return []
-    result.liners = maps
+    result.liners = add_analytic(maps, result.manifest.case_source)
     return write_liner_outputs(maps, result.directory)
 
 

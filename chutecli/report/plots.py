@@ -159,7 +159,8 @@ LINER_PANELS = (
 
 
 def plot_liner_maps(facets, path: Path, *, analytic=None) -> None:
-    """Liner loads along θ: the facets of each arc's strip (area-weighted over the width), with each peak marked.
+    """Liner loads along θ on each arc's strip, per degree: the most loaded lane across the width
+    (solid) and the width average (dotted), with the peak marked.
 
     ``analytic`` maps a panel's column to ``{mesh: (theta_deg, values)}`` curves drawn
     dashed beside the DEM (the analytic counterparts of :mod:`chutecli.physics.liner_loads`).
@@ -169,17 +170,23 @@ def plot_liner_maps(facets, path: Path, *, analytic=None) -> None:
     for ax, (column, label, scale) in zip(axes, LINER_PANELS):
         for mesh in strips:
             rows = facets[facets["mesh"] == mesh]
-            theta = rows["theta_deg"].round(3)
-            weighted = (rows[column] * rows["area_m2"]).groupby(theta).sum() / rows["area_m2"].groupby(theta).sum()
-            ax.plot(weighted.index, weighted.to_numpy() * scale, "o-", ms=3, color=SURFACE_COLOURS[mesh], label=f"{mesh} (DEM)")
-            if len(weighted) and np.isfinite(weighted.to_numpy()).any():
-                i = int(np.nanargmax(weighted.to_numpy()))
-                ax.annotate(f"peak {weighted.iloc[i] * scale:.3g} at θ = {weighted.index[i]:.0f}°",
-                            (weighted.index[i], weighted.iloc[i] * scale), textcoords="offset points", xytext=(5, 5),
-                            fontsize=7, color=SURFACE_COLOURS[mesh])
+            theta, lane = rows["theta_deg"].round(0), rows["y_m"].round(3)
+            area = rows["area_m2"]
+            load = rows[column] * area
+            per_lane = load.groupby([theta, lane]).sum() / area.groupby([theta, lane]).sum()
+            top = per_lane.groupby(level=0).max()
+            mean = load.groupby(theta).sum() / area.groupby(theta).sum()
+            colour = SURFACE_COLOURS[mesh]
+            ax.plot(top.index, top.to_numpy() * scale, "-", color=colour, label=f"{mesh} (DEM, most loaded lane)")
+            ax.plot(mean.index, mean.to_numpy() * scale, ":", color=colour, label=f"{mesh} (DEM, width average)")
+            if len(top) and np.isfinite(top.to_numpy()).any():
+                i = int(np.nanargmax(top.to_numpy()))
+                ax.annotate(f"peak {top.iloc[i] * scale:.3g} at θ = {top.index[i]:.0f}°",
+                            (top.index[i], top.iloc[i] * scale), textcoords="offset points", xytext=(5, 5),
+                            fontsize=7, color=colour)
             curve = (analytic or {}).get(column, {}).get(mesh)
             if curve is not None:
-                ax.plot(curve[0], np.asarray(curve[1]) * scale, "--", color=SURFACE_COLOURS[mesh], label=f"{mesh} (analytic)")
+                ax.plot(curve[0], np.asarray(curve[1]) * scale, "--", color=colour, label=f"{mesh} (Roberts, along the arc)")
         ax.set_ylabel(label, fontsize=8)
         ax.grid(alpha=0.3)
         if strips:

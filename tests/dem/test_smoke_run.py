@@ -262,3 +262,13 @@ def test_view_of_a_folder_with_nothing_to_draw_is_one_line(tmp_path):
     res = CliRunner().invoke(cli, ["view", str(tmp_path / "empty_run"), "--out", str(tmp_path / "v")])
     assert res.exit_code == 3 and "nothing to draw" in res.output and len(res.output.strip().splitlines()) == 1
     assert not (tmp_path / "v").exists()
+
+
+def test_receiving_belt_load_centred_for_the_symmetric_transfer(run_dir):
+    """The smoke transfer is symmetric about y = 0: the load's centroid on the receiving belt is
+    0 to within 3 standard errors (spread / √distinct particles), and belt_load.csv is registered."""
+    s = json.loads((run_dir / "summary.json").read_text())
+    belt = s["belt_load"]
+    assert belt["particles"] > 100
+    assert abs(belt["centroid_offset_m"]) <= 3 * belt["centroid_offset_se_m"]
+    assert "belt_load.csv" in json.loads((run_dir / "run.json").read_text())["tables"]["files"]

@@ -26,6 +26,7 @@ from scipy.integrate import quad
 from chutecli.errors import CaseError
 from chutecli.geometry.mesh import read_stl, read_surfaces, surface_grid, write_stl, write_surfaces
 from chutecli.geometry.transfer import (
+    LINER_LANES,
     MESH_NAME,
     chord_tolerance_m,
     domain_bounds,
@@ -137,9 +138,9 @@ def test_paper_hood_facet_counts(hood_case, hood_meshes):
     assert counts == {
         "feed_belt": 2,
         "pulley": 2 * 360,
-        "hood": 2 * 70,
+        "hood": 2 * 70 * LINER_LANES,
         "hood_sides": 4 * 70,
-        "spoon": 2 * 65,          # 40 facets to the converging start, 25 after
+        "spoon": 2 * 65 * LINER_LANES,          # 40 facets to the converging start, 25 after
         "spoon_sides": 4 * 65,
         "receiving_belt": 2,
     }
@@ -164,7 +165,7 @@ def test_hood_strip_area(all_cases, all_meshes, which):
     case, m = all_cases[which], all_meshes[which]["hood"]
     h = case.hood
     span = h.theta_start_deg - h.theta_end_deg
-    _arc_area_check(m.area, h.radius_m, span, len(m) // 2, h.width_m, chord_tolerance_m(case))
+    _arc_area_check(m.area, h.radius_m, span, len(m) // (2 * LINER_LANES), h.width_m, chord_tolerance_m(case))
 
 
 @pytest.mark.parametrize("which", ["hood", "coarse"])
@@ -201,7 +202,8 @@ def test_converging_spoon_strip_area(all_cases, all_meshes, which):
         return converging_width(th, sp.width_m, cv.from_theta_deg, cv.exit_width_m, sp.theta_end_deg)
 
     edges = strip_edges(m)
-    chords = np.linalg.norm(edges[:, 1] - edges[:, 0], axis=1)[::2]
+    # one lane's facets: the strip is LINER_LANES lanes side by side, each along the whole arc
+    chords = np.linalg.norm(edges[:, 1] - edges[:, 0], axis=1)[: len(m) // LINER_LANES][::2]
     th = np.sort(np.unique(np.round(np.degrees(np.arctan2(
         -(xz(m.vertices)[:, 1] - sp.centre_m[1]), -(xz(m.vertices)[:, 0] - sp.centre_m[0]))), 9)))
     assert th[0] == pytest.approx(sp.theta_start_deg, abs=1e-9)
@@ -306,7 +308,7 @@ def test_coarse_case_is_sagitta_limited(all_cases, all_meshes):
     # 0.1 × 20 mm = 2 mm tolerance with a 10 deg cap (limit 8.9 deg): the sagitta rules the hood
     case = all_cases["coarse"]
     R, span = case.hood.radius_m, 70.0
-    n = len(all_meshes["coarse"]["hood"]) // 2
+    n = len(all_meshes["coarse"]["hood"]) // (2 * LINER_LANES)
     limit = math.degrees(2 * math.acos(1 - chord_tolerance_m(case) / R))
     assert limit < 10 and n == math.ceil(span / limit)
 
