@@ -18,7 +18,7 @@ area [J/m²] per unit constant; a liner's wear depth is k [m³/J] times it.
 What this module makes of it, over the steady window of the particle reduction:
 
 * ``normal_pressure_pa``, ``shear_stress_pa``: the mean of the dumped instantaneous values
-  over the liner dumps in the window (``dem.dump_interval_s`` / 4 apart), with the
+  over the liner dumps in the window (``dem.dump_interval_s`` / 2 apart), with the
   standard error of the normal pressure's mean (successive dumps taken as independent:
   contacts on a chute renew within milliseconds);
 * ``wear_power_wm2``: the growth of W over the window divided by its length — the Finnie

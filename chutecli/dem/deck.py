@@ -65,7 +65,7 @@ LINER_MESHES = ("hood", "hood_sides", "spoon", "spoon_sides")
 #: Liner dumps per particle dump: the per-facet stress LIGGGHTS dumps is the
 #: instantaneous one of that step, so the time average needs more samples than the
 #: particle tables; a liner dump is a few hundred facets, cheap beside a particle dump.
-LINER_DUMPS_PER_DUMP = 4
+LINER_DUMPS_PER_DUMP = 2
 #: The Finnie constant given to the engine (every type pair): the wear it integrates is
 #: then per unit constant, and :mod:`chutecli.analysis.liners` scales it by a stated
 #: liner wear constant afterwards (wear is linear in k), so no wear constant reaches the deck.
