@@ -522,16 +522,21 @@ def test_pyvista_area_normals_and_bounds_match(hood_meshes):
 def test_pyvista_topology_open_cylinder_and_strips(hood_case, hood_meshes):
     # the pulley is a closed ring of facets, open at its two ends: manifold, no gap along
     # the circumference, and exactly two boundary circles of n edges each; the hood strip
-    # is one sheet whose boundary is its two arcs (n chords each) and two straight ends
-    for name, n_around in (("pulley", len(hood_meshes["pulley"]) // 2), ("hood", len(hood_meshes["hood"]) // 2)):
+    # is one sheet of LINER_LANES lanes whose boundary is its two arcs (n chords each) and two
+    # straight ends (one edge per lane)
+    for name, n_around in (("pulley", len(hood_meshes["pulley"]) // 2),
+                           ("hood", len(hood_meshes["hood"]) // (2 * LINER_LANES))):
         pd_ = polydata(hood_meshes[name])
         edges = pd_.extract_feature_edges(boundary_edges=True, non_manifold_edges=False, feature_edges=False,
                                           manifold_edges=False)
         assert pd_.extract_feature_edges(boundary_edges=False, non_manifold_edges=True, feature_edges=False,
                                          manifold_edges=False).n_cells == 0, name
-        ends = 0 if name == "pulley" else 2
+        ends = 0 if name == "pulley" else 2 * LINER_LANES
         assert edges.n_cells == 2 * n_around + ends, name
-        assert pd_.n_points == 2 * (n_around + (0 if name == "pulley" else 1)), name
+        if name == "pulley":
+            assert pd_.n_points == 2 * n_around, name
+        else:
+            assert pd_.n_points == (LINER_LANES + 1) * (n_around + 1), name
         assert not pd_.is_manifold  # open, as a strip is: pyvista's closedness test sees the boundary
 
 
@@ -549,7 +554,7 @@ def test_pyvista_distance_of_facets_from_the_true_arc(all_cases, all_meshes, kin
     m = all_meshes[which][kind]
     pts = np.asarray(polydata(m).subdivide(1, subfilter="linear").points, dtype=float)
     gap = arc.radius_m - np.linalg.norm(xz(pts) - np.asarray(arc.centre_m), axis=1)
-    straight = len(m) // 2  # facets across the width: each chord is one facet pair
+    straight = len(m) // (2 * LINER_LANES)  # facet angles: each chord is one facet pair in each lane
     span = abs(arc.theta_end_deg - arc.theta_start_deg)
     delta = math.radians(span) / straight
     f32 = 2.0**-22 * float(np.abs(pts).max())
@@ -574,7 +579,7 @@ def test_mesh_provenance_names_the_keys_counts_and_chord_errors(all_cases, all_m
         assert prov[name].startswith(f"{len(m)} facets"), name
     h = case.hood
     line = prov["hood"]
-    assert f"hood.radius_m = {h.radius_m:g} m in {len(meshes['hood']) // 2} facet angles" in line
+    assert f"hood.radius_m = {h.radius_m:g} m in {len(meshes['hood']) // (2 * LINER_LANES)} facet angles" in line
     e = strip_edges(meshes["hood"]) - np.asarray(h.centre_m)
     gap_mm = 1000 * np.max(h.radius_m - np.linalg.norm(e.mean(axis=1), axis=1))
     stated = float(re.search(r"chord error ([0-9.e-]+) mm", line).group(1))
