@@ -52,7 +52,7 @@ from typing import Callable, Optional
 
 import numpy as np
 import pandas as pd
-from scipy import stats
+from scipy import special
 
 from chutecli.analysis.binning import bin_speeds
 from chutecli.spec.model import GridEnvelope, RawTracks, TrackedParticles
@@ -137,12 +137,34 @@ def expected_tracked_speed(speed_mps, noise_mps: float) -> np.ndarray:
 
     :math:`E|v + e| = \sigma\sqrt{\pi/2}\,L_{1/2}(-v^2/2\sigma^2)`, about
     :math:`v + \sigma^2/2v` for :math:`v \gg \sigma`; v itself for :math:`\sigma = 0`.
+    With :math:`z = v^2/4\sigma^2`, :math:`L_{1/2}(-2z) = (1 + 2z)\,I_0^e(z) + 2z\,I_1^e(z)`
+    in exponentially scaled Bessel functions, finite for every ratio: ``scipy.stats.rice.mean``
+    overflows to NaN from :math:`v/\sigma \approx 50` (a 7 m/s stream at the default noise,
+    or any stream read with a tiny position error).
     """
-    v = np.asarray(speed_mps, dtype=float)
+    v = np.abs(np.asarray(speed_mps, dtype=float))
     if noise_mps == 0:
         return v.copy()
-    return stats.rice.mean(np.abs(v) / noise_mps, scale=noise_mps)
+    z = (v / noise_mps) ** 2 / 4.0
+    return noise_mps * math.sqrt(math.pi / 2) * ((1 + 2 * z) * special.i0e(z) + 2 * z * special.i1e(z))
 
+
+
+def tracked_speed_sd(speed_mps, noise_mps: float) -> np.ndarray:
+    r"""Standard deviation of :func:`read_speed` for a true speed v: the Rice distribution's [m/s].
+
+    :math:`\mathrm{var} = v^2 + 2\sigma^2 - E|v + e|^2` up to :math:`v/\sigma = 20`; beyond, where
+    that difference cancels, :math:`\sigma\sqrt{1 - \sigma^2/2v^2}` (relative error below 2e-6
+    at the switch). ``scipy.stats.rice.std`` integrates numerically there and takes minutes.
+    """
+    v = np.abs(np.asarray(speed_mps, dtype=float))
+    if noise_mps == 0:
+        return np.zeros_like(v)
+    b = v / noise_mps
+    with np.errstate(divide="ignore", invalid="ignore"):
+        near = np.sqrt(np.maximum(v * v + 2 * noise_mps**2 - expected_tracked_speed(v, noise_mps) ** 2, 0.0))
+        far = noise_mps * np.sqrt(1 - 1 / (2 * b * b))
+    return np.where(b <= 20, near, far)
 
 @dataclass
 class _BinPool:
@@ -229,8 +251,7 @@ class TrackedParticlesObserver:
         """A stream of speed v(θ) with no spread of its own, read by ``count_per_bin`` tracked particles."""
         th = np.asarray(theta_deg, dtype=float)
         expected = expected_tracked_speed(v_mps, method.speed_noise_mps)
-        sd_one = stats.rice.std(np.abs(np.asarray(v_mps, float)) / max(method.speed_noise_mps, 1e-300),
-                                scale=method.speed_noise_mps) if method.speed_noise_mps > 0 else np.zeros(th.shape)
+        sd_one = tracked_speed_sd(v_mps, method.speed_noise_mps) * np.ones(th.shape)
         return ObservedSimulation(self.kind, zone, _frame("speed", th, expected, sd_one / math.sqrt(method.count_per_bin),
                                                           np.zeros(th.shape)), source)
 

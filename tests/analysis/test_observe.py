@@ -27,6 +27,7 @@ from chutecli.analysis.observe import (
     expected_tracked_speed,
     grid_reading_of_stream,
     observe_speed_stream,
+    tracked_speed_sd,
 )
 from tests.analysis.test_synth import recorded_run_dir
 from tests.conftest import ROOT
@@ -230,6 +231,25 @@ def test_analytic_tracked_reading_of_a_stream_is_the_rice_mean():
     for v, expected in zip((2.2, 3.0), got.frame.expected):
         assert expected == pytest.approx(np.hypot(v + e[0], e[1]).mean(), abs=4 * method.speed_noise_mps / math.sqrt(200_000))
 
+
+
+@pytest.mark.parametrize("ratio", [0.0, 0.3, 1.0, 4.0, 19.9, 20.1, 45.0, 60.0, 1e3, 1e7])
+def test_rice_mean_and_spread_hold_at_every_speed_to_noise_ratio(ratio):
+    """The tracked reading's mean and scatter for v/σ from 0 to 1e7 (a 7 m/s stream at the default
+    0.14 m/s noise is v/σ = 50; the fuzz campaign found a 1e-9 m position error, v/σ ~ 1e7, where
+    scipy's rice.mean gave NaN and rice.std ran for minutes).  Against scipy's Rice distribution
+    where it is finite (v/σ <= 30, 1e-12 relative: both closed forms), against 400,000 simulated
+    readings beyond (4 standard errors of the simulation)."""
+    sigma = 0.1
+    v = ratio * sigma
+    mean, sd = float(expected_tracked_speed(v, sigma)), float(tracked_speed_sd(v, sigma))
+    if ratio <= 30:
+        assert mean == pytest.approx(stats.rice.mean(ratio, scale=sigma), rel=1e-12)
+        assert sd == pytest.approx(stats.rice.std(ratio, scale=sigma), rel=1e-5)
+    e = np.random.default_rng(7).standard_normal((2, 400_000)) * sigma
+    read = np.hypot(v + e[0], e[1])
+    assert mean == pytest.approx(read.mean(), abs=4 * read.std() / math.sqrt(read.size))
+    assert sd == pytest.approx(read.std(), rel=4 / math.sqrt(2 * read.size) + 1e-12)
 
 def test_feed_changes_the_width_slip_shifts_the_centre_line():
     """Recorded hoodless runs (10 mm spheres), read off the grid as the rig reads: against the baseline
