@@ -16,9 +16,11 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from chutecli.design.layout import hood_on, point_on, spoon_on, widen_to_catch
+from chutecli.design.layout import ARC_ANGLE_RANGE, hood_on, point_on, spoon_on, widen_to_catch
 from chutecli.geometry.arcs import first_impact
 from chutecli.predict.transfer import FLIGHT_DT_S, free_flight
+
+HOOD_END_DEG = -10.0
 
 
 def _incidence(theta_deg, vx, vz):
@@ -28,7 +30,7 @@ def _incidence(theta_deg, vx, vz):
 
 def _placed(kind, path, t, alpha, radius):
     state = point_on(path, t, FLIGHT_DT_S)
-    arc = hood_on(state, alpha, radius, -10.0, 0.3, "liner") if kind == "hood" else \
+    arc = hood_on(state, alpha, radius, HOOD_END_DEG, 0.3, "liner") if kind == "hood" else \
         spoon_on(state, alpha, radius, 60.0, 0.3, "liner")
     arc = widen_to_catch(kind, arc, [path])
     if arc is None:
@@ -44,7 +46,20 @@ def _check(kind, path, t, alpha, radius):
     assert hit.found  # widen_to_catch returns only arcs the stream meets from inside
     if math.hypot(hit.x_m - state[0], hit.z_m - state[1]) < 2e-3:
         _, _, vx, vz = path.state(hit.index, hit.fraction)
-        assert abs(_incidence(hit.theta_deg, vx, vz) - alpha) < 0.1
+        assert abs(_incidence(hit.theta_deg, vx, vz) - _reachable_incidence(kind, state, alpha)) < 0.1
+
+
+def _reachable_incidence(kind, state, alpha):
+    """The incidence asked, or the nearest one the placement rule allows: an impact at least 2 deg
+    before the hood's given end (a steep stream asked to meet it gently would leave no arc), and
+    within the arc angles chute draws (1 deg inside ARC_ANGLE_RANGE; the spoon 2 deg before its
+    last angle, 90 deg for a level belt)."""
+    direction = math.degrees(math.atan2(state[3], state[2])) + 90.0
+    if kind == "hood":
+        theta = min(max(direction - alpha, HOOD_END_DEG + 2.0), ARC_ANGLE_RANGE[1] - 1.0)
+        return direction - theta
+    theta = min(max(direction + alpha, ARC_ANGLE_RANGE[0] + 1.0), 90.0 - 2.0)
+    return theta - direction
 
 
 @settings(max_examples=40, deadline=None)
