@@ -3,20 +3,37 @@
 from __future__ import annotations
 
 import math
+import re
 
 import pytest
 
+from chutecli.calibrate.sweep import design_from_file, plan_sweep
 from chutecli.errors import CaseError
 from chutecli.predict.transfer import check_reachable
 from chutecli.spec.loader import case_from_mapping, load_case
 from tests.conftest import CASES, set_key
 
 
-@pytest.mark.parametrize("path", sorted(CASES.rglob("*.yaml")), ids=lambda p: str(p.relative_to(CASES)))
+#: YAML files under cases/sweeps/ are sweep designs (runs over a base case), not cases
+SWEEP_DESIGNS = sorted((CASES / "sweeps").glob("*.yaml"))
+
+
+@pytest.mark.parametrize("path", sorted(set(CASES.rglob("*.yaml")) - set(SWEEP_DESIGNS)),
+                         ids=lambda p: str(p.relative_to(CASES)))
 def test_every_shipped_case_loads(path):
     case = load_case(path)
     assert case.name
     assert case.source == str(path)
+
+
+@pytest.mark.parametrize("path", SWEEP_DESIGNS, ids=lambda p: p.name)
+def test_every_shipped_sweep_design_plans_on_its_base_case(path):
+    # each design names its base case in its header ("Base case: cases/....yaml")
+    base = re.search(r"Base case: (cases/\S+\.yaml)", path.read_text())
+    assert base, f"{path.name} names no base case"
+    case = load_case(CASES.parent / base.group(1))
+    runs = design_from_file(path, case)
+    assert len(plan_sweep(case, runs).runs) == len(runs) > 0
 
 
 def test_paper_case_values(paper_case_dict):
