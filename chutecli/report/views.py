@@ -130,8 +130,12 @@ def roberts_centroid(flow, *, with_discharge: bool = True) -> tuple[np.ndarray, 
         arc = getattr(flow.case, kind)
         if z is None or arc is None or not len(z.theta_deg):
             return
+        # continuity (depth = q / v) makes a stream near a stall deeper than the arc's radius: its
+        # centroid is drawn no further in than half the radius (a depth that is not finite: on the liner)
+        depth = np.asarray(z.depth_m, float)
+        depth = np.where(np.isfinite(depth), np.clip(depth, 0.0, arc.radius_m), 0.0)
         xz = np.array([arc_point(kind, arc.centre_m, arc.radius_m - d / 2, t)
-                       for t, d in zip(z.theta_deg, z.depth_m)]).reshape(-1, 2)
+                       for t, d in zip(z.theta_deg, depth)]).reshape(-1, 2)
         points.append(_on_centre_plane(xz[:, 0], xz[:, 1]))
         speeds.append(np.asarray(z.v_mps, float))
 

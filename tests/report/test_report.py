@@ -128,3 +128,20 @@ def test_dem_directory_given_per_case_with_none(dem_report, tmp_path):
     assert summary["cases"][0]["dem"] is not None and summary["cases"][1]["dem"] is None
     assert any(r["kind"] == "dem" for r in summary["cases"][0]["errors"])
     assert not any(r["kind"] == "dem" for r in summary["cases"][1]["errors"])
+
+
+def test_a_stream_deeper_than_its_arc_is_drawn_inside_it():
+    # a spoon running to 160 deg: near its stall Roberts' stream (depth = q / v) grows deeper than
+    # the spoon's radius; the 3-D view's centroid used to be drawn at a negative radius (an internal
+    # error in compare and diagnose, fuzz seed 2029).
+    from chutecli.predict.transfer import predict_flow
+    from chutecli.report.views import roberts_centroid
+    from chutecli.spec.loader import load_case
+    import numpy as np
+
+    case = load_case(HOOD_5TPH)
+    case = case.model_copy(update={"spoon": case.spoon.model_copy(update={"theta_end_deg": 160.0})})
+    flow = predict_flow(case)
+    assert np.nanmax(flow.spoon.depth_m) > case.spoon.radius_m  # the case this test is about
+    points, speeds = roberts_centroid(flow)
+    assert len(points) and np.all(np.isfinite(points)) and np.all(np.isfinite(speeds))
