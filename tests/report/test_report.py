@@ -6,11 +6,15 @@ import json
 import re
 import shutil
 
+import numpy as np
 import pandas as pd
 import pytest
 from click.testing import CliRunner
 
 from chutecli.cli.main import cli
+from chutecli.predict.transfer import predict_flow
+from chutecli.report.views import roberts_centroid
+from chutecli.spec.loader import load_case
 from tests.conftest import CASES, HOOD_5TPH, set_key
 
 HOOD_28TPH = CASES / "uow_hood_2mps_28tph.yaml"
@@ -134,11 +138,6 @@ def test_a_stream_deeper_than_its_arc_is_drawn_inside_it():
     # a spoon running to 160 deg: near its stall Roberts' stream (depth = q / v) grows deeper than
     # the spoon's radius; the 3-D view's centroid used to be drawn at a negative radius (an internal
     # error in compare and diagnose, fuzz seed 2029).
-    from chutecli.predict.transfer import predict_flow
-    from chutecli.report.views import roberts_centroid
-    from chutecli.spec.loader import load_case
-    import numpy as np
-
     case = load_case(HOOD_5TPH)
     case = case.model_copy(update={"spoon": case.spoon.model_copy(update={"theta_end_deg": 160.0})})
     flow = predict_flow(case)
