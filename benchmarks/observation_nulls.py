@@ -1,6 +1,7 @@
 """Observation-model nulls (issue 18): set-ups fed differently give no centre-line mismatch, slip does.
 
     python benchmarks/observation_nulls.py [--runs out/observe] [--seeds 5] [--out cases/observe/results]
+    python benchmarks/observation_nulls.py --set fresh      # the pre-registered confirmation -> nulls_fresh.{csv,md}
 
 Needs the DEM runs of ``cases/observe/*.yaml`` in ``--runs`` (one LIGGGHTS process each)::
 
@@ -25,6 +26,13 @@ never on these runs) is what separates a feed difference from a shift.  ``--setu
 same readings three ways: ``recorded`` (the shipped term: independent factors added in
 quadrature), ``rms`` (the factors averaged, the per-bin terms' definition) and ``none`` (no
 set-up term, the error model before it); each gets its own table.
+
+``--set fresh`` is the pre-registered confirmation (``cases/observe/results/fresh_preregistration.md``):
+DEM runs made after the definition above was frozen and used to set nothing (:data:`FRESH_RUNS`, new
+insertion seeds, drop and belt insertion on 0.9, 1.2 and 1.5 m feed belts, belt slip 0.92 on new seeds),
+each read with sampling seeds 1-3, judged with the frozen definition (:data:`FROZEN_SETUP`,
+:data:`FROZEN_WIDTH_FLOOR_M`; the script refuses to judge with any other) and scored by the
+pre-registered criteria (:func:`fresh_criteria`).  Runs not made are listed, not replaced.
 
 Writes ``nulls.csv`` (one row per set-up term, truth and seed: the centre line's chi-square over
 its stations - with the set-up term's correlation - its scan p-value, mean residual; the same for
@@ -55,6 +63,39 @@ TRUTHS = {
     "smoke_trajectory_drop": ("dropped onto a 0.3 m feed belt: still bouncing at the pulley", "shift"),
     "smoke_trajectory_longfeed_slip092": ("belt slip 0.92", "shift"),
 }
+
+#: The pre-registered fresh set (cases/observe/results/fresh_preregistration.md), in the order the runs
+#: are made: truth run -> (what differs from the baseline, expected).  Made after the definition was
+#: frozen; none of them set any term.
+FRESH_RUNS = {
+    f"smoke_trajectory_fresh_{name}": (what, expected) for name, what, expected in [
+        ("belt09_s310000", "inserted on a 0.9 m feed belt, seed 310000", "null"),
+        ("drop09_s340000", "dropped onto a 0.9 m feed belt, seed 340000", "null"),
+        ("belt12_s380000", "inserted on a 1.2 m feed belt, seed 380000", "null"),
+        ("drop12_s410000", "dropped onto a 1.2 m feed belt, seed 410000", "null"),
+        ("slip092_belt09_s460000", "belt slip 0.92, inserted on a 0.9 m feed belt, seed 460000", "shift"),
+        ("drop15_s440000", "dropped onto a 1.5 m feed belt, seed 440000", "null"),
+        ("belt09_s320000", "inserted on a 0.9 m feed belt, seed 320000", "null"),
+        ("drop09_s350000", "dropped onto a 0.9 m feed belt, seed 350000", "null"),
+        ("belt12_s390000", "inserted on a 1.2 m feed belt, seed 390000", "null"),
+        ("drop12_s420000", "dropped onto a 1.2 m feed belt, seed 420000", "null"),
+        ("slip092_drop09_s480000", "belt slip 0.92, dropped onto a 0.9 m feed belt, seed 480000", "shift (secondary)"),
+        ("drop09_s360000", "dropped onto a 0.9 m feed belt, seed 360000", "null"),
+        ("belt09_s330000", "inserted on a 0.9 m feed belt, seed 330000", "null"),
+        ("belt12_s400000", "inserted on a 1.2 m feed belt, seed 400000", "null"),
+        ("drop12_s430000", "dropped onto a 1.2 m feed belt, seed 430000", "null"),
+        ("drop15_s450000", "dropped onto a 1.5 m feed belt, seed 450000", "null"),
+        ("drop09_s370000", "dropped onto a 0.9 m feed belt, seed 370000", "null"),
+        ("slip092_belt09_s470000", "belt slip 0.92, inserted on a 0.9 m feed belt, seed 470000", "shift"),
+    ]}
+#: The frozen definition the fresh set is judged with (structural_terms.json's set-up term and
+#: uncertainty.ENVELOPE_WIDTH_FLOOR_M at the freeze).
+FROZEN_SETUP = {"launch_speed_share": 0.0063894750474354145, "launch_angle_deg": 0.4954023958400264}
+FROZEN_WIDTH_FLOOR_M = 0.06
+#: Sampling seeds per fresh run (pre-registered): more DEM runs rather than more readings of one.
+FRESH_SEEDS = 3
+#: A run mismatches when at least this many of its FRESH_SEEDS readings do (a majority).
+RUN_MAJORITY = 2
 
 
 def _with_setup(terms: dict, key: str) -> dict:
@@ -101,6 +142,50 @@ def quantity_scan(d, quantity: str) -> dict:
             "scan_p": min((w.p_value for w in windows), default=1.0)}
 
 
+def fresh_criteria(frame: pd.DataFrame) -> list[str]:
+    """The pre-registered pass criteria, scored on the ``recorded`` rows of the fresh set.
+
+    C1 centre line and C3 width: over the null readings, mismatch (scan p < ALPHA) not significantly
+    above the nominal false-alarm rate ALPHA - the Wilson 95 % interval's lower limit at or below it -
+    both per reading and per DEM run (a run mismatches when RUN_MAJORITY of its readings do).
+    C2 slip: every primary slip run (expected ``shift``) mismatches on the centre line in at least
+    all but one of its readings.
+    """
+    from benchmarks.diagnose_proof import wilson_interval
+    from chutecli.analysis.diagnosis import ALPHA
+
+    rec = frame[frame.setup_term == "recorded"]
+    nulls = rec[rec.expected == "null"]
+    out = []
+
+    def rate(label: str, flags: pd.Series, unit: str) -> bool:
+        k, n = int(flags.sum()), int(flags.size)
+        lo, hi = wilson_interval(k, n)
+        ok = n > 0 and lo <= ALPHA
+        out.append(f"- {label} per {unit}: {k} of {n} mismatch (Wilson 95 % {100 * lo:.0f}-{100 * hi:.0f} %): "
+                   f"{'PASS' if ok else 'FAIL'} (lower limit {'<=' if ok else '>'} {100 * ALPHA:.0f} %)")
+        return ok
+
+    for code, q, label in (("C1", "z_centre", "centre line"), ("C3", "z_width", "width")):
+        flags = nulls[f"{q}_scan_p"] < ALPHA
+        per_run = flags.groupby(nulls.truth, sort=False).sum() >= RUN_MAJORITY
+        a = rate(f"{code} {label}", flags, "reading")
+        b = rate(f"{code} {label}", per_run, f"DEM run (a run mismatches when >= {RUN_MAJORITY} of its readings do)")
+        out.append(f"- **{code} {label}: {'PASS' if a and b else 'FAIL'}** "
+                   f"({nulls.truth.nunique()} independent DEM runs, {len(nulls)} readings)")
+    slips = rec[rec.expected == "shift"]
+    ok_all = not slips.empty
+    for truth, g in slips.groupby("truth", sort=False):
+        k = int((g.z_centre_scan_p < ALPHA).sum())
+        ok = k >= len(g) - 1
+        ok_all &= ok
+        named = int((g.verdict == "belt_slip").sum())
+        out.append(f"- C2 slip {truth}: centre line shifted in {k} of {len(g)} readings "
+                   f"({'PASS' if ok else 'FAIL'}; named belt_slip in {named} of {len(g)}, reported, not a criterion)")
+    out.append(f"- **C2 slip 0.92 shifted: {'PASS' if ok_all else 'FAIL'}** ({slips.truth.nunique()} DEM runs)")
+    return out
+
+
 def main(argv=None) -> int:
     from chutecli.analysis.dem_reduce import reduce_run
     from chutecli.analysis.dem_tables import read_dem_results
@@ -112,7 +197,9 @@ def main(argv=None) -> int:
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--runs", type=Path, default=ROOT / "out" / "observe")
-    ap.add_argument("--seeds", type=int, default=5)
+    ap.add_argument("--set", dest="truth_set", choices=["development", "fresh"], default="development",
+                    help="development: the runs the definition was made on; fresh: the pre-registered confirmation")
+    ap.add_argument("--seeds", type=int, default=None, help="sampling seeds per run (5; fresh: 3, pre-registered)")
     ap.add_argument("--out", type=Path, default=ROOT / "cases" / "observe" / "results")
     ap.add_argument("--work", type=Path, default=ROOT / "out" / "observe" / "nulls")
     ap.add_argument("--setup", nargs="+", default=["recorded", "rms", "none"], choices=list(SETUP_TERMS))
@@ -120,15 +207,27 @@ def main(argv=None) -> int:
     from chutecli.analysis import uncertainty as unc
     from benchmarks.diagnose_proof import wilson_interval
 
+    fresh = args.truth_set == "fresh"
+    seeds = args.seeds or (FRESH_SEEDS if fresh else 5)
     base_case = load_case(ROOT / "cases" / "observe" / f"{BASELINE}.yaml")
-    work = args.work
     baseline = read_dem_results(args.runs / BASELINE)
     recorded = unc.structural_terms()
+    truths = TRUTHS
+    missing = []
+    if fresh:
+        if seeds != FRESH_SEEDS:
+            ap.error(f"--set fresh is pre-registered with {FRESH_SEEDS} sampling seeds per run")
+        got = {k: recorded["structural"]["setup"][k] for k in FROZEN_SETUP}
+        if got != FROZEN_SETUP or unc.ENVELOPE_WIDTH_FLOOR_M != FROZEN_WIDTH_FLOOR_M:
+            raise SystemExit(f"the code's definition ({got}, width floor {unc.ENVELOPE_WIDTH_FLOOR_M} m) is not the "
+                             "pre-registered one: judge the fresh set at the freeze commit")
+        missing = [t for t in FRESH_RUNS if not (args.runs / t / "summary.json").is_file()]
+        truths = {t: v for t, v in FRESH_RUNS.items() if t not in missing}
     rows = []
     readings = []
-    for truth, (what, expected) in TRUTHS.items():
+    for truth, (what, expected) in truths.items():
         result = reduce_run(args.runs / truth, keep_samples=True)
-        for seed in range(1, args.seeds + 1):
+        for seed in range(1, seeds + 1):
             folder = args.work / f"{truth}_s{seed}"
             rec = synthesize(result, np.random.default_rng(seed), SamplingSettings())
             files = write_recordings(rec, folder / "recordings", ["observation null (issue 18): a DEM run read off the grid"])
@@ -151,7 +250,8 @@ def main(argv=None) -> int:
                       f"verdict {d.verdict}", flush=True)
     frame = pd.DataFrame(rows)
     args.out.mkdir(parents=True, exist_ok=True)
-    frame.to_csv(args.out / "nulls.csv", index=False, float_format="%.5g")
+    stem = "nulls_fresh" if fresh else "nulls"
+    frame.to_csv(args.out / f"{stem}.csv", index=False, float_format="%.5g")
 
     def count(k: int, n: int) -> str:
         lo, hi = wilson_interval(k, n)
@@ -171,9 +271,16 @@ def main(argv=None) -> int:
                          f"{g.z_width_mean_residual_mm.mean():+.1f} | {verdicts} |")
         nulls = gs[gs.expected == "null"]
         lines += ["", f"Nulls fed differently, all together: centre-line mismatch in "
-                      f"{count(int((nulls.z_centre_scan_p < ALPHA).sum()), len(nulls))}.", ""]
+                      f"{count(int((nulls.z_centre_scan_p < ALPHA).sum()), len(nulls))}, width mismatch in "
+                      f"{count(int((nulls.z_width_scan_p < ALPHA).sum()), len(nulls))} "
+                      f"({nulls.truth.nunique()} DEM runs).", ""]
+    if fresh:
+        lines = (["**Pre-registered criteria** (cases/observe/results/fresh_preregistration.md; set-up term as recorded):",
+                  ""] + fresh_criteria(frame)
+                 + ["", "Runs of the pre-registered set not made: " + (", ".join(missing) if missing else "none"), ""]
+                 + lines)
     text = "\n".join(lines) + "\n"
-    (args.out / "nulls.md").write_text(text)
+    (args.out / f"{stem}.md").write_text(text)
     print(text)
     return 0
 
