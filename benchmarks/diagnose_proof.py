@@ -4,6 +4,8 @@
                                         [--null-dem-runs N] [--strength NAME=VALUE ...] [--jobs 1] [--fresh]
                                         [--strength-scales 0.5 1.0] [--truth-decks mesh timestep insertion]
                                         [--resolve [--resolve-top 3] [--resolve-points 2]] [--synth-only] [--only-made]
+                                        [--first-seed K] [--first-null K] [--reuse-diagnoses]
+                                        [--merge-runs RUNS_CSV ...]
 
 Issue 10's hard version: ``--truth-decks`` makes every synthetic recording with a *perturbed*
 deck (:data:`TRUTH_DECKS`: coarser mesh facets, half the time step, a longer feed belt after
@@ -16,6 +18,13 @@ per effect (share named exactly, Wilson 95 %, against the strength and the DEM s
 floors), the **80 % strength** (the lowest strength named in at least 80 % of its runs, or "not
 reached"), the confusion matrices of the resolve stage and of the screening, and the false-alarm
 rate of each with its Wilson interval.
+
+A proof too large for one sitting is made in pieces: ``--first-seed``/``--first-null`` add seeds
+or nulls on top of an earlier run's (each effect x strength x seed has its own folder, named by
+the strength scale and seed only), ``--synth-only`` makes the DEM runs, ``--only-made
+--reuse-diagnoses`` scores what exists without diagnosing (and with ``--resolve`` running DEM)
+again, and ``--merge-runs`` scores an earlier proof's ``runs.csv`` rows with the new ones when
+their DEM folders are gone.
 
 For each case of the proof (default: ``cases/diagnose/smoke_transfer*.yaml``):
 
@@ -454,10 +463,17 @@ def synth(job: Job, fresh: bool) -> Job:
 DIAGNOSE_OPTIONS: list[str] = []
 
 
+#: Score a recording from the diagnosis.json an earlier run of the proof left in its folder
+#: instead of diagnosing it again (``--reuse-diagnoses``: a --resolve diagnosis re-runs DEM).
+REUSE_DIAGNOSES: list[bool] = [False]
+
+
 def diagnose(job: Job, base: Path, timeout_s: float) -> tuple[Job, Optional[dict]]:
     if job.error:
         return job, None
     out = job.out / "diagnosis"
+    if REUSE_DIAGNOSES[0] and (out / "diagnosis.json").is_file():
+        return job, json.loads((out / "diagnosis.json").read_text())
     shutil.rmtree(out, ignore_errors=True)
     cmd = CHUTE + ["diagnose", str(job.out / "case.yaml"), "--dem", str(base), "--out", str(out), *DIAGNOSE_OPTIONS]
     log = job.out.parent / f"{job.out.name}.diagnose.log"
@@ -532,9 +548,11 @@ def scaled_value(effect, case, strength: float, scale: float) -> float:
 
 
 def plan(case_path: Path, case, out: Path, effects: Sequence[str], strengths: dict, seeds: int, nulls: int,
-         null_dem_runs: Optional[int], scales: Sequence[float] = (1.0,), decks: Sequence[str] = ("own",)) -> list[Job]:
-    """The synthetic recordings of one case: effects x strengths x seeds, then the nulls; the
-    truth decks cycle over the seeds (seed k uses deck (k - 1) mod len(decks))."""
+         null_dem_runs: Optional[int], scales: Sequence[float] = (1.0,), decks: Sequence[str] = ("own",),
+         first_null: int = 1, first_seed: int = 1) -> list[Job]:
+    """The synthetic recordings of one case: effects x strengths x seeds ``first_seed..seeds``, then
+    the nulls ``first_null..nulls``; the truth decks cycle over the seeds (seed k uses deck
+    (k - 1) mod len(decks), null i deck (i - 1) mod len(decks))."""
     from chutecli.analysis.effects import EFFECTS
 
     cases = truth_cases(case_path, case, out, decks)
@@ -542,13 +560,13 @@ def plan(case_path: Path, case, out: Path, effects: Sequence[str], strengths: di
     for name in effects:
         for scale in scales:
             value = scaled_value(EFFECTS[name], case, float(strengths[name](case)), scale)
-            tag = "" if tuple(scales) == (1.0,) else f"_x{scale:g}"
-            for k in range(1, seeds + 1):
+            tag = "" if scale == 1.0 else f"_x{scale:g}"  # a folder's name does not depend on the other scales run
+            for k in range(first_seed, seeds + 1):
                 deck = decks[(k - 1) % len(decks)]
                 jobs.append(Job(str(case_path), name, value, k, out / f"{name}{tag}_s{k}", truth_case=cases[deck],
                                 deck=deck, strength_scale=scale))
     m = nulls if null_dem_runs is None else max(1, min(null_dem_runs, nulls))
-    for i in range(1, nulls + 1):
+    for i in range(first_null, nulls + 1):
         dem_from = None if i <= m else out / f"null_s{NULL_SEED_BASE + (i - 1) % m + 1}" / "dem"
         deck = decks[(i - 1) % len(decks)] if dem_from is None else decks[((i - 1) % m) % len(decks)]
         jobs.append(Job(str(case_path), "none", None, NULL_SEED_BASE + i, out / f"null_s{NULL_SEED_BASE + i}", dem_from,
@@ -592,6 +610,15 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     ap.add_argument("--only-made", action="store_true",
                     help="diagnose only the planned recordings an earlier run already made; make no new DEM run "
                          "(a proof cut short by its time budget, scored on what exists)")
+    ap.add_argument("--first-null", type=int, default=1,
+                    help="number of the first null made (nulls first..--nulls: more nulls on top of an earlier run's)")
+    ap.add_argument("--first-seed", type=int, default=1,
+                    help="first effect seed (seeds first..--seeds: more seeds on top of an earlier run's)")
+    ap.add_argument("--reuse-diagnoses", action="store_true",
+                    help="score a recording from the diagnosis.json an earlier run left in its folder instead of "
+                         "diagnosing it again (a --resolve diagnosis runs DEM)")
+    ap.add_argument("--merge-runs", type=Path, nargs="+", default=[], metavar="RUNS_CSV",
+                    help="score these earlier proofs' runs.csv rows together with this run's (their DEM folders may be gone)")
     ap.add_argument("--resolve", action="store_true", help="diagnose with the DEM stage (chute diagnose --resolve)")
     ap.add_argument("--resolve-top", type=int, default=3)
     ap.add_argument("--resolve-points", type=int, default=2, help="DEM values per candidate besides the baseline")
@@ -604,6 +631,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     if unknown:
         raise SystemExit(f"--strength: unknown effect(s) {', '.join(sorted(unknown))}")
     strengths = {**STRENGTHS, **{k: (lambda case, v=v: v) for k, v in given.items()}}
+    REUSE_DIAGNOSES[0] = args.reuse_diagnoses
     if args.resolve:
         DIAGNOSE_OPTIONS[:] = ["--resolve", "--resolve-top", str(args.resolve_top),
                                "--resolve-points", str(args.resolve_points), "--overwrite"]
@@ -622,7 +650,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         base["strengths"] = {name: float(strengths[name](case)) for name in args.effects}
         print(f"[{case_path.stem}] baseline: {base['wall_time_s']:.1f} s, zones {', '.join(base['zones'])}", flush=True)
         jobs = plan(case_path, case, out, args.effects, strengths, args.seeds, args.nulls, args.null_dem_runs,
-                    args.strength_scales, args.truth_decks)
+                    args.strength_scales, args.truth_decks, args.first_null, args.first_seed)
         if args.only_made:
             made = [j for j in jobs if (j.out / "truth.json").is_file() and (j.out / "case.yaml").is_file()]
             print(f"[{case_path.stem}] --only-made: {len(made)} of {len(jobs)} planned recordings exist", flush=True)
@@ -664,6 +692,10 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
                 records.append(r)
                 print(f"[joint] {j.out.name}: verdict {r.verdict}" + (f" ({r.error})" if r.error else ""), flush=True)
 
+    for path in args.merge_runs:
+        earlier = records_from_csv(path)
+        print(f"--merge-runs: {len(earlier)} scored runs from {path}", flush=True)
+        records = earlier + records
     args.out.mkdir(parents=True, exist_ok=True)
     _write_csv(args.out / "runs.csv", [_run_row(r) for r in records])
     _write_csv(args.out / "confusion.csv", confusion(records, args.effects))
@@ -699,6 +731,43 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     (args.out / "proof.md").write_text(text)
     print(text)
     return 0
+
+
+def records_from_csv(path: Path) -> list[Record]:
+    """The scored runs of an earlier proof's ``runs.csv`` (``--merge-runs``), as :func:`_run_row` wrote them."""
+    import csv
+    from dataclasses import fields
+
+    def num(x: str) -> Optional[float]:
+        return None if x in ("", "None") else float(x)
+
+    kinds = {f.name: f.type for f in fields(Record)}
+    out = []
+    with open(path, newline="") as fh:
+        for row in csv.DictReader(fh):
+            kw: dict = {}
+            for name, text in row.items():
+                if name not in kinds or name in ("truth_in_group", "covered"):
+                    continue
+                kind = str(kinds[name])
+                if name in ("group", "screening_group"):
+                    kw[name] = text.split("|") if text and not text.startswith("[") else (
+                        json.loads(text.replace("'", '"')) if text else None)
+                elif name == "interval":
+                    kw[name] = [float(v) for v in text.split("..")] if text else None
+                elif name == "dem_reused":
+                    kw[name] = text == "True"
+                elif name == "seed":
+                    kw[name] = int(float(text)) if text else None
+                elif "float" in kind:
+                    kw[name] = num(text)
+                else:
+                    kw[name] = text if text != "" else None
+            kw.setdefault("strength_scale", 1.0)
+            kw["strength_scale"] = kw["strength_scale"] if kw["strength_scale"] is not None else 1.0
+            kw["deck"] = kw.get("deck") or "own"
+            out.append(Record(**kw))
+    return out
 
 
 def _run_row(r: Record) -> dict:

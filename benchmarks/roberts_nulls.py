@@ -2,7 +2,7 @@
 there is none?  (issue 10: "with a Roberts baseline nulls give none or unexplained".)
 
     python benchmarks/roberts_nulls.py [--runs DIR ...] [--seeds 3] [--out out/roberts_nulls]
-                                       [--chute-root PATH] [--record DIR] [--in-sample] [--proof DIR]
+                                       [--chute-root PATH] [--record DIR] [--in-sample] [--proof DIR [--proof-only]]
 
 Each null is ``chute synth CASE --dem-from RUN --seed K``: a DEM run *without* any effect,
 sampled the way the rig records, then ``chute diagnose <null>/case.yaml`` with no ``--dem`` (the
@@ -97,6 +97,9 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     ap.add_argument("--proof", type=Path, default=None,
                     help="also diagnose the nulls a diagnose_proof run made (<PROOF>/<case>/null_s*/, their own DEM "
                          "runs with perturbed decks) against Roberts")
+    ap.add_argument("--proof-only", action="store_true",
+                    help="diagnose only --proof's nulls (the study's runs under --structural still give the other "
+                         "operating point's base run to the held-out model-form term)")
     args = ap.parse_args(argv)
     in_process = args.chute_root == ROOT
     terms_by_case = {stem: (None if args.in_sample else held_out_terms(stem, args.study, args.structural))
@@ -104,7 +107,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     rows = []
     env = {**os.environ, "PYTHONPATH": str(args.chute_root)}
     for stem, case in CASES.items():
-        for run in ("base", "seed_1", "seed_2"):
+        for run in () if args.proof_only else ("base", "seed_1", "seed_2"):
             dem = args.structural / stem / "runs" / run
             if not (dem / "dem_velocity.csv").is_file():
                 continue

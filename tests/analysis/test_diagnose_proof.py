@@ -17,10 +17,13 @@ from benchmarks.diagnose_proof import (
     plan,
     power_curve,
     record_from_diagnosis,
+    records_from_csv,
     scores,
     screening_view,
     strength_80,
     wilson_interval,
+    _run_row,
+    _write_csv,
 )
 from chutecli.spec.loader import load_case
 from tests.conftest import CASES
@@ -143,3 +146,48 @@ def test_plan_cycles_truth_decks_and_scales_strengths(tmp_path):
     assert perturbed.dem.chord_tolerance == 0.25 and perturbed.name == case.name
     assert load_case(wall[1].truth_case).dem.timestep_fraction == pytest.approx(0.5 * case.dem.timestep_fraction)
     assert all(j.deck in ("mesh", "timestep") for j in jobs)
+
+
+def test_plan_in_pieces_first_seed_first_null_and_folders_named_by_their_own_scale(tmp_path):
+    case_path = CASES / "diagnose" / "smoke_transfer.yaml"
+    case = load_case(case_path)
+    strengths = {"belt_slip": lambda c: 0.9}
+    whole = plan(case_path, case, tmp_path, ["belt_slip"], strengths, seeds=3, nulls=4, null_dem_runs=None,
+                 scales=(1.0, 2.0), decks=("mesh", "timestep", "insertion"))
+    piece = plan(case_path, case, tmp_path, ["belt_slip"], strengths, seeds=3, nulls=4, null_dem_runs=None,
+                 scales=(2.0,), decks=("mesh", "timestep", "insertion"), first_seed=3, first_null=3)
+    # a piece is the part of the whole plan it names: same folders, values and decks
+    key = {(j.out, j.truth, j.seed, j.deck, None if j.value is None else round(j.value, 9)) for j in whole}
+    assert {(j.out, j.truth, j.seed, j.deck, None if j.value is None else round(j.value, 9)) for j in piece} <= key
+    assert [(j.out.name, j.deck) for j in piece] == [("belt_slip_x2_s3", "insertion"), ("null_s103", "insertion"),
+                                                    ("null_s104", "mesh")]
+    assert sorted(j.out.name for j in whole if j.truth == "belt_slip")[:3] == ["belt_slip_s1", "belt_slip_s2",
+                                                                               "belt_slip_s3"]
+    assert {round(j.value, 9) for j in whole if j.truth == "belt_slip"} == {0.9, 0.8}
+
+
+def test_runs_csv_round_trip_for_merging_earlier_proofs(tmp_path):
+    recs = _records() + [Record("c", "air_drag", "ambiguous", group=["air_drag", "cohesion"], value=0.5, seed=2,
+                                recovered=0.4, interval=[0.3, 0.6], delta_bic=-3.0, signal_floors=2.0, deck="mesh",
+                                strength_scale=0.5, screening_verdict="ambiguous",
+                                screening_group=["air_drag", "wall_friction"])]
+    _write_csv(tmp_path / "runs.csv", [_run_row(r) for r in recs])
+    back = records_from_csv(tmp_path / "runs.csv")
+    assert back == recs
+    assert false_alarms(back) == false_alarms(recs) and confusion(back, EFFECTS) == confusion(recs, EFFECTS)
+
+
+def test_reuse_diagnoses_reads_the_folders_diagnosis(tmp_path):
+    import json
+
+    from benchmarks import diagnose_proof as dp
+
+    job = Job("c.yaml", "none", None, 101, tmp_path / "null_s101")
+    (job.out / "diagnosis").mkdir(parents=True)
+    (job.out / "diagnosis" / "diagnosis.json").write_text(json.dumps({"verdict": "none", "candidates": []}))
+    dp.REUSE_DIAGNOSES[0] = True
+    try:
+        _, d = dp.diagnose(job, tmp_path / "base", timeout_s=1.0)  # no chute run: it would fail on the empty folder
+    finally:
+        dp.REUSE_DIAGNOSES[0] = False
+    assert d == {"verdict": "none", "candidates": []}
