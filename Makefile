@@ -7,7 +7,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 OUT    ?= out
 
-.PHONY: setup system-deps demo test slow bench paper-dem clean
+.PHONY: setup system-deps demo test slow bench bench-dem paper-dem clean
 
 setup: $(STAMP) system-deps
 
@@ -52,6 +52,10 @@ slow: setup
 
 bench: setup
 	$(BIN)/python benchmarks/run.py
+
+# DEM figures alone (issue 11's "Must show"; about 10 min on an idle 2-core machine).
+bench-dem: setup
+	$(BIN)/python benchmarks/dem_bench.py
 
 # The paper's DEM runs at full scale (tens of minutes each); tables land in cases/dem/results/.
 paper-dem: setup

@@ -1,22 +1,19 @@
-"""DEM benchmarks (part of ``make bench``): wrapper overhead, dump parsing, engine throughput.
+"""DEM benchmarks (part of ``make bench``): every figure issue 11's "Must show" asks for, in one go.
 
-Every figure is measured on the smoke case (cases/smoke_hood.yaml), real LIGGGHTS runs:
-* wrapper overhead: ``chute dem run --no-analyse`` against the engine run by hand on the
-  same deck (``liggghts -in in.transfer`` in a copy of the rendered folder), wall-time ratio;
-* dump parsing throughput (MB/s) of the run's dump series, against reading the same bytes
-  with numpy (``np.fromfile``) and against ``np.loadtxt`` on the same frames, and the time
-  this parser needs for 1 GB at that rate;
-* particle-timesteps per second for 1 and 2 MPI processes (domain split across the belt),
-  from the engine's own thermo output (atoms x steps over CPU time);
-* cost per simulated second once the stream is steady (from 0.7 s on), for the smoke run and
-  a run twice as long: it must stay flat, since particles past the receiving belt are deleted;
-* binary dump reading (GB/s) of the smoke run's dumps, and of the largest binary run under
-  out/ when there is one, against reading the same bytes with ``np.fromfile``;
-* peak memory of the streaming reduction (``tracemalloc``) against holding every frame of
-  the same run, as the reduction did before (``list(read_series(...))``);
-* a 5 mm, 2 t/h transfer (hood, spoon, trajectory; 2 s simulated) on 2 processes, wall time;
-* the full-scale figures at the largest valid coarse-graining factor, from the recorded
-  runs' manifests in cases/dem/results (re-run them with benchmarks/paper_dem.py).
+Real LIGGGHTS runs, about 10 minutes on an idle 2-core machine (CPU time is printed beside every
+wall time: on a shared machine the wall time measures the neighbours too):
+* ``chute dem run --no-analyse`` against ``liggghts -in in.transfer`` by hand on the same deck
+  (the smoke case, cases/smoke_hood.yaml), interleaved pairs, CPU-time ratio per pair;
+* particle-timesteps per CPU second and process: the smoke case on 1 and 2 processes, and the
+  engine variants of benchmarks/dem_engine_floor.py (the shipped deck, the text dumps it replaced,
+  and the changes tried and left), and the cost per simulated second once the stream is steady;
+* the 5 mm, 2 t/h transfer (hood, spoon, trajectory; 2 s simulated) on 2 processes at k = 1.5 and
+  at full size, and k = 1.5's tables judged against full size (issue 11's tolerances);
+* the 28 t/h hood and the 35 t/h trajectory at their largest valid k on 2 processes, judged
+  against the recorded full-size runs in cases/dem/results/;
+* binary dump reading (GB/s) against ``np.fromfile`` on the same bytes, and the streaming
+  reduction's peak memory (``tracemalloc``) against holding every frame, on the smoke run and
+  the 35 t/h trajectory.
 """
 
 from __future__ import annotations
@@ -157,16 +154,89 @@ def reduction_peak_mb(run_dir: Path) -> dict:
     return out
 
 
-def largest_binary_run() -> Path | None:
-    runs = [p.parent.parent for p in (ROOT / "out").glob("**/dumps/columns.txt")
-            if (p.parent.parent / "run.json").is_file() and any(p.parent.glob("particles_*.bin"))]
-    size = {r: sum(f.stat().st_size for f in (r / "dumps").glob("particles_*.bin")) for r in runs}
-    return max(size, key=size.get) if size else None
+#: Interleaved pairs of the wrapper measurement (chute dem run, liggghts by hand) on the smoke case.
+WRAPPER_PAIRS = 5
+
+#: The issue's full-scale runs at their largest valid k, run on 2 processes, each with its full-size
+#: reference (recorded tables in cases/dem/results/) and the bins judged: (case, reference, judged on).
+FULL_SCALE = (
+    ("uow_hood_28tph_test2_cg2", "uow_hood_28tph_test2", "the bins Table 2 records"),
+    ("uow_trajectory_5mps_35tph_feed1m_cg2", "uow_trajectory_5mps_35tph_feed1m", "the envelope"),
+)
+#: The 5 mm, 2 t/h transfer: full size first (the reference), then the coarse-grained runs judged against it.
+TRANSFER_5MM = ("bench_transfer_5mm_2tph", "bench_transfer_5mm_2tph_cg1p25", "bench_transfer_5mm_2tph_cg1p5")
+#: Engine variants whose particle-timesteps per CPU second are printed (benchmarks/dem_engine_floor.py):
+#: the shipped deck, the changes issue 11 took (binary dumps) and the ones it tried and left.
+ENGINE_VARIANTS = ("baseline", "text dumps (before binary)", "rolling cdt (in the optimised set)",
+                   "atom sort every 1000 steps", "skin x 1.5", "bin size x 1.5")
 
 
-#: Full-scale runs at their largest valid coarse-graining factor (docs/coarse-graining.md).
-RECORDED_FULL_SCALE = ("uow_hood_28tph_test2", "uow_hood_table3_test2_cg1p5", "uow_trajectory_5mps_35tph_cg2",
-                       "uow_trajectory_5mps_35tph_feed1m_cg2")
+def spread(values) -> str:
+    """Median and range of a few measurements, as text."""
+    v = np.asarray(values, dtype=float)
+    return f"{np.median(v):.3g} (range {v.min():.3g}-{v.max():.3g}, n = {v.size})"
+
+
+def load() -> str:
+    return "load average {:.1f} / {:.1f} / {:.1f}".format(*os.getloadavg())
+
+
+def wrapper_pairs(tmp: Path, case: Path, pairs: int = WRAPPER_PAIRS) -> Path:
+    """``chute dem run --no-analyse`` against ``liggghts -in in.transfer`` by hand on the same deck,
+    ``pairs`` interleaved pairs (the order swapped every pair), CPU time (user + system) of each:
+    chute's own process and the engine together against the engine alone.  Returns one chute run."""
+    engine = shutil.which("liggghts")
+    subprocess.run(CHUTE + ["dem", "render", str(case), "--out", str(tmp / "hand_deck")], check=True,
+                   stdout=subprocess.DEVNULL)
+    rows = {"chute": [], "hand": []}
+    for i in range(pairs):
+        for who in (("chute", "hand") if i % 2 == 0 else ("hand", "chute")):
+            if who == "chute":
+                wall = timed(CHUTE + ["dem", "run", str(case), "--out", str(tmp / f"w{i}"), "--no-analyse"])
+            else:
+                shutil.copytree(tmp / "hand_deck", tmp / f"h{i}")
+                with open(tmp / f"h{i}" / "screen.log", "w") as screen:
+                    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+                    t0 = time.perf_counter()
+                    subprocess.run([engine, "-in", "in.transfer"], cwd=tmp / f"h{i}", stdout=screen,
+                                   stderr=subprocess.STDOUT, check=True)
+                    wall = time.perf_counter() - t0
+                    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+                LAST_CPU_S[0] = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+            rows[who].append((LAST_CPU_S[0], wall))
+    c, h = np.array(rows["chute"]), np.array(rows["hand"])
+    print(f"  chute dem run --no-analyse: CPU {spread(c[:, 0])} s, wall {spread(c[:, 1])} s")
+    print(f"  liggghts by hand:           CPU {spread(h[:, 0])} s, wall {spread(h[:, 1])} s")
+    print(f"  ratio per pair (issue: <= 1.05): CPU {spread(c[:, 0] / h[:, 0])}, wall {spread(c[:, 1] / h[:, 1])}; {load()}")
+    return tmp / "w0"
+
+
+def chute_run(case: Path, out: Path, n_procs: int) -> dict | None:
+    """``chute dem run`` with its analysis on ``n_procs`` processes: wall and CPU of the whole command,
+    the engine's wall time and the parcels at the end (from the manifest); None (said) if it failed."""
+    try:
+        wall = timed(CHUTE + ["dem", "run", str(case), "--out", str(out), "--np", str(n_procs)])
+    except subprocess.CalledProcessError as exc:
+        print(f"  {case.stem}: chute dem run failed with exit status {exc.returncode} (logs in {out})")
+        return None
+    m = json.loads((out / "run.json").read_text())
+    return {"wall": wall, "cpu": LAST_CPU_S[0], "engine_wall": m["wall_time_s"], "atoms": m["final_atoms"],
+            "k": m.get("coarse_graining", 1.0), "duration": m["duration_s"]}
+
+
+def judged(run_dir: Path, ref_dir: Path, on: str, case: Path) -> str:
+    """The run's tables against its full-size reference, with issue 11's tolerances, as one line."""
+    from benchmarks.dem_coarse_graining import compare, recorded_bins
+
+    if not (ref_dir / "dem_velocity.csv").is_file():
+        return f"no full-size reference in {ref_dir.relative_to(ROOT)}: not validated"
+    bins = recorded_bins(case) if on.startswith("the bins") else None
+    c = compare(run_dir, ref_dir, bins)
+    exits = ", ".join(f"{z} exit {e['dev_pct']:+.2f} %" for z, e in c["exit"].items())
+    worst = f"worst bin {c['worst_bin']} {c['worst_bin_dev_pct']:+.2f} % of {c['bins_judged']}" if c["worst_bin"] else "no bins"
+    env = f"envelope {c['envelope_dev_mm']:.1f} mm" if c["envelope_dev_mm"] is not None else "no envelope"
+    return (f"against k = 1 ({ref_dir.name}) on {on}: {worst}, {exits}, {env} "
+            f"(3 % / 2 % / 10 mm): {'HOLDS' if c['holds'] else 'does NOT hold'}")
 
 
 def main() -> None:
@@ -174,94 +244,84 @@ def main() -> None:
     if engine is None:
         print("DEM benchmarks skipped: LIGGGHTS is not installed")
         return
+    mpirun = shutil.which("mpirun")
+    print(f"  start: {load()} (CPU time is the figure on a shared machine; wall time on a quiet one)")
     with tempfile.TemporaryDirectory() as tmpdir:
         tmp = Path(tmpdir)
         case = case_variant(tmp)
-        # wrapper overhead
-        t_chute = timed(CHUTE + ["dem", "run", str(case), "--out", str(tmp / "w"), "--no-analyse"])
-        c_chute = LAST_CPU_S[0]
-        subprocess.run(CHUTE + ["dem", "render", str(case), "--out", str(tmp / "h")], check=True)
-        t_hand = timed(["stdbuf", "-o0", "-e0", engine, "-in", "in.transfer"], cwd=tmp / "h")
-        c_hand = LAST_CPU_S[0]
-        # CPU time as well: on a shared machine the wall-time ratio measures the neighbours too
-        print(f"wrapper overhead: chute dem run {t_chute:.1f} s wall / {c_chute:.1f} s CPU, engine by hand "
-              f"{t_hand:.1f} s wall / {c_hand:.1f} s CPU; ratio {t_chute / t_hand:.3f} wall, {c_chute / c_hand:.3f} CPU")
+        print(f"\n  [must show] chute dem run against liggghts by hand, smoke case, {WRAPPER_PAIRS} interleaved pairs:")
+        smoke = wrapper_pairs(tmp, case)
 
-        # dump parsing
-        from chutecli.dem.dumps import dump_files, iter_frames
+        # dump parsing (text: the recorded frames; the transfer deck writes binary dumps)
+        from chutecli.dem.dumps import iter_frames
 
-        files = [f for f in dump_files(tmp / "w" / "dumps") if f.suffix == ".dump"]
-        if not files:  # the transfer deck writes binary dumps: parse the recorded text frames instead
-            files = sorted((ROOT / "tests" / "data" / "smoke_run").glob("particles_*.dump"))
+        files = sorted((ROOT / "tests" / "data" / "smoke_run").glob("particles_*.dump"))
         size = sum(f.stat().st_size for f in files)
-        t0 = time.perf_counter()
+        t0 = time.process_time()
         n_frames = sum(1 for f in files for _ in iter_frames(f))
-        t_parse = time.perf_counter() - t0
-        t0 = time.perf_counter()
-        for f in files:
-            np.fromfile(f, dtype=np.uint8)
-        t_raw = time.perf_counter() - t0
-        t0 = time.perf_counter()
-        for f in files:
-            np.loadtxt(f, skiprows=9)
-        t_loadtxt = time.perf_counter() - t0
+        t_parse = time.process_time() - t0
         mb = size / 1e6
-        print(f"dump parsing: {n_frames} frames, {mb:.1f} MB: chute {mb / t_parse:.0f} MB/s "
-              f"(1 GB in {1000 / (mb / t_parse):.0f} s), np.fromfile (raw bytes) {mb / t_raw:.0f} MB/s, "
-              f"np.loadtxt {mb / t_loadtxt:.0f} MB/s")
+        print(f"\n  text dump parsing (recorded smoke frames): {n_frames} frames, {mb:.1f} MB, {mb / t_parse:.0f} MB/s of CPU")
 
-        # throughput, 1 and 2 MPI processes
-        rate1 = particle_steps_per_s(tmp / "w" / "screen.log")
-        mpirun = shutil.which("mpirun")
+        print("\n  [must show] particle-timesteps per CPU second and process, before and after each engine change:")
+        rate1 = particle_steps_per_s(smoke / "screen.log")
         if mpirun:
             timed(CHUTE + ["dem", "run", str(case), "--out", str(tmp / "np2"), "--np", "2", "--no-analyse"])
             rate2 = particle_steps_per_s(tmp / "np2" / "screen.log")
-            print(f"throughput: {rate1 / 1e6:.2f} M particle-timesteps/s on 1 process, {rate2 / 1e6:.2f} M on 2 "
-                  f"(x{rate2 / rate1:.2f}; the per-process CPU clock of rank 0)")
-        else:
-            print(f"throughput: {rate1 / 1e6:.2f} M particle-timesteps/s on 1 process (no mpirun for 2)")
+            print(f"  smoke case: {rate1 / 1e6:.2f} M on 1 process, {rate2 / 1e6:.2f} M on 2 (x{rate2 / rate1:.2f}; "
+                  f"the thermo's wall clock of rank 0)")
+        from benchmarks.dem_engine_floor import main as floor_main
 
-        # steady cost, run twice as long
+        floor_main(["--duration", "0.4", "--only", *ENGINE_VARIANTS, "--quiet"])
+
         long_case = case_variant(tmp, duration_s=2 * yaml.safe_load(SMOKE.read_text())["dem"]["duration_s"])
         timed(CHUTE + ["dem", "run", str(long_case), "--out", str(tmp / "long"), "--no-analyse"])
-        c1, c2 = steady_cost(tmp / "w" / "screen.log"), steady_cost(tmp / "long" / "screen.log")
+        c1, c2 = steady_cost(smoke / "screen.log"), steady_cost(tmp / "long" / "screen.log")
         c2_late = steady_cost(tmp / "long" / "screen.log", t_from=1.2)
-        print(f"steady cost per simulated second: {c1:.1f} s (smoke run), {c2:.1f} s (twice as long), "
+        print(f"  steady cost per simulated second: {c1:.1f} s (smoke run), {c2:.1f} s (twice as long), "
               f"{c2_late:.1f} s over its second half (flat: ratio {c2_late / c1:.2f})")
 
-        # binary dumps and the streaming reduction
-        for label, run_dir in (("smoke run", tmp / "w"), ("largest binary run in out/", largest_binary_run())):
-            if run_dir is None:
+        n_procs = 2 if mpirun else 1
+        print(f"\n  [must show] the 5 mm, 2 t/h transfer (hood, spoon, trajectory; 2 s simulated) on {n_procs} processes "
+              f"(issue: <= 60 s on 2 cores):")
+        for name in TRANSFER_5MM:
+            transfer = ROOT / "cases" / "dem" / f"{name}.yaml"
+            r = chute_run(transfer, tmp / name, n_procs)
+            if r is None:
+                continue
+            print(f"  {name}: k = {r['k']:g}, {r['wall']:.1f} s wall for chute dem run with its analysis "
+                  f"(engine {r['engine_wall']:.1f} s), {r['cpu']:.1f} s CPU, {r['atoms']} particles at the end; {load()}")
+            if name != TRANSFER_5MM[0]:
+                ref = ROOT / "cases" / "dem" / "results" / TRANSFER_5MM[0]
+                print(f"    {judged(tmp / name, ref, 'every bin', transfer)}")
+                if (tmp / TRANSFER_5MM[0] / "dem_velocity.csv").is_file():
+                    print(f"    against this bench's own k = 1 run: {judged(tmp / name, tmp / TRANSFER_5MM[0], 'every bin', transfer)}")
+
+        print(f"\n  [must show] 28 t/h hood and 35 t/h trajectory at their largest valid k on {n_procs} processes "
+              f"(issue: <= 10 min wall each):")
+        for name, ref_name, on in FULL_SCALE:
+            transfer = ROOT / "cases" / "dem" / f"{name}.yaml"
+            r = chute_run(transfer, tmp / name, n_procs)
+            if r is None:
+                continue
+            print(f"  {name}: k = {r['k']:g}, {r['duration']:g} s simulated, {r['wall']:.1f} s wall with its analysis "
+                  f"(engine {r['engine_wall']:.1f} s), {r['cpu']:.1f} s CPU, {r['atoms']} parcels at the end; {load()}")
+            print(f"    {judged(tmp / name, ROOT / 'cases' / 'dem' / 'results' / ref_name, on, transfer)}")
+
+        print("\n  [must show] binary dump reading (>= 1 GB/s) and the reduction's peak memory (a few frames):")
+        for label, run_dir in (("smoke run", smoke), ("35 t/h trajectory at k = 2", tmp / FULL_SCALE[1][0])):
+            if not (run_dir / "run.json").is_file():
                 continue
             r = binary_read(run_dir / "dumps")
             if r["frames"]:
-                print(f"binary dump reading ({label}, {run_dir.name}): {r['frames']} frames, {1000 * r['gb']:.1f} MB, "
-                      f"median of {READ_REPEATS} interleaved repeats: chute {r['chute_cpu']:.2f} "
-                      f"GB/s of CPU time ({r['chute_wall']:.2f} GB/s wall), np.fromfile on the same bytes "
-                      f"{r['fromfile_cpu']:.2f} GB/s ({r['fromfile_wall']:.2f} wall); load {os.getloadavg()[0]:.1f}")
+                print(f"  reading, {label}: {r['frames']} frames, {1000 * r['gb']:.1f} MB, median of {READ_REPEATS} "
+                      f"interleaved repeats: chute {r['chute_cpu']:.2f} GB/s of CPU time ({r['chute_wall']:.2f} GB/s wall), "
+                      f"np.fromfile on the same bytes {r['fromfile_cpu']:.2f} GB/s ({r['fromfile_wall']:.2f} wall); {load()}")
             m = reduction_peak_mb(run_dir)
-            print(f"reduction peak memory ({label}): {m['streaming']:.1f} MB streaming, {m['samples_kept']:.1f} MB with "
+            print(f"  reduction peak, {label}: {m['streaming']:.1f} MB streaming, {m['samples_kept']:.1f} MB with "
                   f"the samples kept, {m['every_frame']:.1f} MB holding every frame; largest frame "
                   f"{m['largest_frame']:.1f} MB (streaming peak = {m['streaming'] / m['largest_frame']:.1f} frames)")
-
-        # the 5 mm, 2 t/h transfer on 2 processes, full size and coarse-grained (k = 1.5)
-        for name in ("bench_transfer_5mm_2tph", "bench_transfer_5mm_2tph_cg1p5"):
-            transfer = ROOT / "cases" / "dem" / f"{name}.yaml"
-            if mpirun and transfer.is_file():
-                t = timed(CHUTE + ["dem", "run", str(transfer), "--out", str(tmp / name), "--np", "2"])
-                m = json.loads((tmp / name / "run.json").read_text())
-                print(f"{name}: {m['duration_s']:g} s simulated, 2 processes, k = {m.get('coarse_graining', 1.0):g}: "
-                      f"{t:.1f} s wall, {LAST_CPU_S[0]:.1f} s CPU (run and analysis; engine {m['wall_time_s']:.1f} s, "
-                      f"{m['final_atoms']} particles at the end); load {os.getloadavg()[0]:.1f}")
-
-    # the full-scale runs, as recorded
-    for name in RECORDED_FULL_SCALE:
-        path = ROOT / "cases" / "dem" / "results" / name / "run.json"
-        if path.is_file():
-            m = json.loads(path.read_text())
-            print(f"recorded full-scale run {name}: k = {m.get('coarse_graining', 1.0):g}, {m['duration_s']:g} s "
-                  f"simulated, {m['wall_time_s']:.0f} s wall on {m['n_procs']} process(es), "
-                  f"{m['final_atoms']} particles at the end")
+    print(f"  end: {load()}")
 
 
 if __name__ == "__main__":

@@ -135,6 +135,7 @@ def main(argv=None) -> None:
     ap.add_argument("--duration", type=float, default=1.0, help="simulated seconds [s]")
     ap.add_argument("--only", nargs="*", help="variant names (default: all)")
     ap.add_argument("--np", type=int, default=1)
+    ap.add_argument("--quiet", action="store_true", help="one short line per variant (make bench)")
     args = ap.parse_args(argv)
     case = Path(args.case).resolve()
     data = yaml.safe_load(case.read_text())
@@ -154,7 +155,15 @@ def main(argv=None) -> None:
         row["case"] = case.name
         row["duration_s"] = args.duration
         rows.append(row)
-        print({k: (round(v, 3) if isinstance(v, float) else v) for k, v in row.items()}, flush=True)
+        if not args.quiet:
+            print({k: (round(v, 3) if isinstance(v, float) else v) for k, v in row.items()}, flush=True)
+        elif "particle_steps_per_cpu_s" in row:
+            rate, first = row["particle_steps_per_cpu_s"], rows[0].get("particle_steps_per_cpu_s")
+            against = f" ({100 * (rate / first - 1):+.0f} % against {names[0]})" if first and row is not rows[0] else ""
+            print(f"  {case.stem} deck, {name}: {rate / 1e6:.2f} M particle-timesteps per CPU s{against}, "
+                  f"{row['cpu_s']:.1f} s CPU", flush=True)
+        else:
+            print(f"  {case.stem} deck, {name}: failed ({row['error']})", flush=True)
     path = OUT / "results.csv"
     old = [r for r in csv.DictReader(open(path))] if path.exists() else []
     old = [r for r in old if "particle_steps_per_cpu_s" in r]
