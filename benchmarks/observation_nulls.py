@@ -186,6 +186,24 @@ def fresh_criteria(frame: pd.DataFrame) -> list[str]:
     return out
 
 
+def launch_lines(runs: Path, truths: list[str], terms: dict) -> list[str]:
+    """Each truth run's recorded launch against the baseline's, beside the set-up term (reported,
+    not judged): what the set-up term is meant to cover."""
+    from benchmarks.structural_uncertainty import launch_differences
+
+    setup = terms["structural"]["setup"]
+    diffs = launch_differences({"base": runs / BASELINE, **{t: runs / t for t in truths}}, BASELINE)
+    if diffs.empty:
+        return []
+    lines = [f"**Launch against the baseline's** (`summary.json` `launch`; set-up term {100 * setup['launch_speed_share']:.2f} % "
+             f"and {setup['launch_angle_deg']:.2f} deg; in terms: the two in units of the term, added in quadrature)", "",
+             "| truth | launch speed [m/s] | speed difference [%] | angle difference [deg] | in terms |", "|---|---|---|---|---|"]
+    for r in diffs.itertuples():
+        k = np.hypot(r.launch_speed_share / setup["launch_speed_share"], r.launch_angle_deg / setup["launch_angle_deg"])
+        lines.append(f"| {r.variant} | {r.speed_mps:.4f} | {100 * r.launch_speed_share:+.2f} | {r.launch_angle_deg:+.2f} | {k:.2f} |")
+    return lines + [""]
+
+
 def main(argv=None) -> int:
     from chutecli.analysis.dem_reduce import reduce_run
     from chutecli.analysis.dem_tables import read_dem_results
@@ -274,6 +292,7 @@ def main(argv=None) -> int:
                       f"{count(int((nulls.z_centre_scan_p < ALPHA).sum()), len(nulls))}, width mismatch in "
                       f"{count(int((nulls.z_width_scan_p < ALPHA).sum()), len(nulls))} "
                       f"({nulls.truth.nunique()} DEM runs).", ""]
+    lines += launch_lines(args.runs, list(truths), recorded)
     if fresh:
         lines = (["**Pre-registered criteria** (cases/observe/results/fresh_preregistration.md; set-up term as recorded):",
                   ""] + fresh_criteria(frame)
