@@ -20,7 +20,10 @@ Over the steady window, from the particle dumps:
   above its surface, counted once each, as a share of the mass fed in the window.  A lower
   bound: a particle falling fast past the edge can leave the domain between two dumps; the
   mass balance's lost share (particles that left the domain outside the sink) bounds it from
-  above.
+  above.  With skirt boards (the run's ``meshes/skirts.stl``), a particle on the belt outside
+  them (|y| > spacing/2, within their length) has escaped the skirts (under the gap or over
+  the top) and counts as spilt too: ``off_belt_share`` and ``outside_skirts_share`` are the two
+  parts, ``spill_share`` the particles in either, once each.
 """
 
 from __future__ import annotations
@@ -60,18 +63,29 @@ class BeltFrame:
     speed_mps: float
     #: y of the belt's centre line [m].
     centre_y_m: float = 0.0
+    #: Skirt boards: half their clear spacing [m] and their extent along the belt (s from, s to) [m]; None without.
+    skirt_half_spacing_m: Optional[float] = None
+    skirt_s_m: Optional[tuple[float, float]] = None
 
     @classmethod
-    def from_stl(cls, path: str | Path, speed_mps: float) -> "BeltFrame":
-        """The belt from its STL strip (``chutecli.geometry.transfer``: extruded across y, normals up)."""
+    def from_stl(cls, path: str | Path, speed_mps: float, skirts: str | Path | None = None) -> "BeltFrame":
+        """The belt from its STL strip (``chutecli.geometry.transfer``: extruded across y, normals up), and
+        the skirt boards from theirs when ``skirts`` names one (two boards at y = ±spacing/2)."""
         tri = read_stl(path).triangles.reshape(-1, 3)
         x_lo, x_hi = tri[:, 0].min(), tri[:, 0].max()
         start = tri[np.isclose(tri[:, 0], x_lo)].mean(axis=0)
         end = tri[np.isclose(tri[:, 0], x_hi)].mean(axis=0)
         along = (end - start) / np.linalg.norm(end - start)
         normal = np.array([-along[2], 0.0, along[0]])
+        centre_y = float(0.5 * (tri[:, 1].min() + tri[:, 1].max()))
+        half, extent = None, None
+        if skirts is not None:
+            boards = read_stl(skirts).triangles.reshape(-1, 3)
+            half = float(np.abs(boards[:, 1] - centre_y).min())
+            s = (boards - start) @ along
+            extent = (float(s.min()), float(s.max()))
         return cls(start, along, normal, float(np.linalg.norm(end - start)), float(np.ptp(tri[:, 1])), float(speed_mps),
-                   float(0.5 * (tri[:, 1].min() + tri[:, 1].max())))
+                   centre_y, half, extent)
 
 
 @dataclass
@@ -91,15 +105,21 @@ class BeltLoad:
     frames: int
     #: Distinct particles seen on the belt from the landing on.
     particles: int = 0
+    #: The two parts of the spill: beside the belt, and on it outside the skirt boards (None without skirts).
+    off_belt_share: Optional[float] = None
+    outside_skirts_share: Optional[float] = None
+    skirts: bool = False
 
     def summary(self) -> dict:
         return {
             "centroid_offset_m": self.centroid_offset_m, "centroid_offset_se_m": self.centroid_offset_se_m,
             "spread_m": self.spread_m, "landing_s_m": self.landing_s_m, "settle_distance_m": self.settle_distance_m,
             "settled_speed_mps": self.settled_speed_mps, "belt_speed_mps": self.belt_speed_mps,
-            "spill_kg": self.spill_kg, "spill_share": self.spill_share, "frames": self.frames,
-            "particles": self.particles,
-            "notes": "centroid y + to the left of travel; spill is a lower bound (particles seen beside the belt)",
+            "spill_kg": self.spill_kg, "spill_share": self.spill_share, "off_belt_share": self.off_belt_share,
+            "outside_skirts_share": self.outside_skirts_share, "skirts": self.skirts,
+            "frames": self.frames, "particles": self.particles,
+            "notes": "centroid y + to the left of travel; spill is a lower bound (particles seen beside the belt, "
+                     "or on it outside the skirt boards)",
         }
 
 
@@ -117,7 +137,7 @@ def belt_load(frames: Iterable[DumpFrame], belt: BeltFrame, parcel_diameter_m: f
     n_bins = max(1, int(math.ceil(belt.length_m / BIN_M)))
     mass = np.zeros(n_bins)
     my, myy, mv, count = np.zeros(n_bins), np.zeros(n_bins), np.zeros(n_bins), np.zeros(n_bins, dtype=int)
-    seen, spilt = {}, {}
+    seen, off_belt, outside_skirts = {}, {}, {}
     n_frames = 0
     for f in frames:
         n_frames += 1
@@ -131,7 +151,12 @@ def belt_load(frames: Iterable[DumpFrame], belt: BeltFrame, parcel_diameter_m: f
         # beside the belt: within half a belt width of its edges (farther is not this belt's material)
         beside = low & (np.abs(y) > belt.width_m / 2) & (np.abs(y) <= belt.width_m)
         for i, m in zip(f["id"][beside], f["mass"][beside]):
-            spilt[int(i)] = float(m)
+            off_belt[int(i)] = float(m)
+        if belt.skirt_half_spacing_m is not None:
+            s0, s1 = belt.skirt_s_m
+            escaped = on & (np.abs(y) > belt.skirt_half_spacing_m) & (s >= s0) & (s <= s1)
+            for i, m in zip(f["id"][escaped], f["mass"][escaped]):
+                outside_skirts[int(i)] = float(m)
         k = np.minimum((s[on] / BIN_M).astype(int), n_bins - 1)
         m_on = f["mass"][on]
         np.add.at(mass, k, m_on)
@@ -160,15 +185,22 @@ def belt_load(frames: Iterable[DumpFrame], belt: BeltFrame, parcel_diameter_m: f
         spread_all = float(math.sqrt(max(myy[keep].sum() / total - offset**2, 0.0)))
         distinct = sum(1 for b in seen.values() if b >= landing)
         se = spread_all / math.sqrt(distinct) if distinct > 1 else math.nan
-    spill_kg = float(sum(spilt.values()))
+    spill_kg = float(sum({**outside_skirts, **off_belt}.values()))
+
+    def share(kg: float) -> Optional[float]:
+        return kg / fed_kg if fed_kg else None
+
+    skirted = belt.skirt_half_spacing_m is not None
     return BeltLoad(
         profile=profile, centroid_offset_m=offset, centroid_offset_se_m=se, spread_m=spread_all,
         landing_s_m=float(s_mid[landing]) if landing is not None else None,
         settle_distance_m=float(s_mid[settled] - s_mid[landing]) if settled is not None and landing is not None else None,
         settled_speed_mps=float(speed[settled]) if settled is not None else None,
         belt_speed_mps=belt.speed_mps, spill_kg=spill_kg,
-        spill_share=spill_kg / fed_kg if fed_kg else None, frames=n_frames,
-        particles=sum(1 for b in seen.values() if landing is not None and b >= landing))
+        spill_share=share(spill_kg), frames=n_frames,
+        particles=sum(1 for b in seen.values() if landing is not None and b >= landing),
+        off_belt_share=share(float(sum(off_belt.values()))),
+        outside_skirts_share=share(float(sum(outside_skirts.values()))) if skirted else None, skirts=skirted)
 
 
 def _landing_bin(mass: np.ndarray) -> Optional[int]:

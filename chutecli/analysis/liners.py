@@ -162,6 +162,17 @@ class LinerMaps:
     #: and per zone the (θ, normal pressure) curve drawn beside the DEM; empty when the case cannot be read.
     analytic: dict = field(default_factory=dict)
     analytic_curves: dict = field(default_factory=dict)
+    #: The impact-rate and residence maps' summary (chutecli.analysis.liner_contacts); None without a contact dump.
+    contacts: Optional[dict] = None
+
+    def add_contacts(self, contacts) -> None:
+        """Join the per-facet impact rate, residence and contact speed of a
+        :class:`chutecli.analysis.liner_contacts.ContactMaps` (nothing for None)."""
+        if contacts is None:
+            return
+        joined = self.facets.merge(contacts.facets, on=["mesh", "facet"], how="left", validate="one_to_one")
+        self.facets = joined
+        self.contacts = contacts.summary()
 
     def peaks(self) -> dict[str, dict]:
         """Per mesh: the peak normal pressure and wear power, and where they are (θ, y)."""
@@ -191,7 +202,7 @@ class LinerMaps:
 
     def summary(self) -> dict:
         return {"steady_window_s": list(self.steady_window_s), "peaks": self.peaks(), "force_check": self.force_check,
-                "impact_force_n": self.impact_forces(), "analytic": self.analytic,
+                "impact_force_n": self.impact_forces(), "analytic": self.analytic, "contacts": self.contacts,
                 "wear_units": "Finnie wear power per unit Finnie constant [W/m2]; times k [m3/J] a wear depth rate [m/s]"}
 
 
@@ -309,7 +320,8 @@ def _write_vtu(maps: LinerMaps, path: Path) -> None:
     points, inverse = np.unique(maps.triangles.reshape(-1, 3), axis=0, return_inverse=True)
     f = maps.facets
     mesh_ids = {name: i for i, name in enumerate(dict.fromkeys(f["mesh"]))}
-    cell_data = {c: [f[c].to_numpy(dtype=float)] for c in LINER_COLUMNS[5:] if c != "samples"}
+    values = [c for c in f.columns if c not in ("mesh", "facet", "x_m", "y_m", "z_m", "samples")]
+    cell_data = {c: [f[c].to_numpy(dtype=float)] for c in values}
     cell_data["surface_id"] = [f["mesh"].map(mesh_ids).to_numpy(dtype=np.int32)]
     meshio.write(str(path), meshio.Mesh(points, [("triangle", inverse.reshape(-1, 3))], cell_data=cell_data),
                  file_format="vtu")

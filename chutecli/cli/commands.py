@@ -258,11 +258,19 @@ def view(run: Path, out: Path, overwrite: bool) -> None:
 @timeout_option
 @click.option("--mu-e", "mu_e", multiple=True, type=click.FloatRange(0, 1.5, min_open=True),
               help="Add a Roberts variant with this constant equivalent friction (repeatable).")
+@click.option("--wear-constant", "wear_constant", type=click.FloatRange(0, 1, min_open=True), metavar="M3_PER_J",
+              help="Liner wear constant k [m³/J] for the liner section's wear life (none known for the paper's "
+                   "materials: state its source with --wear-source).")
+@click.option("--wear-source", default="not stated", show_default=True,
+              help="Where the wear constant comes from, printed beside the wear life.")
+@click.option("--liner-thickness", "liner_thickness_m", type=click.FloatRange(0, 1, min_open=True), default=0.006,
+              show_default=True, metavar="M", help="Liner thickness to wear through [m] (the paper's 6 mm Polystone).")
 @views_option
 @overwrite_option
 @domain_errors
 def compare(cases: tuple[Path, ...], out: Path, dem_dirs: tuple[str, ...], run_dem: bool, liggghts: str | None,
-            n_procs: int, timeout_s: float | None, mu_e: tuple[float, ...], views: bool, overwrite: bool) -> None:
+            n_procs: int, timeout_s: float | None, mu_e: tuple[float, ...], wear_constant: float | None,
+            wear_source: str, liner_thickness_m: float, views: bool, overwrite: bool) -> None:
     """Compare every method with the recordings of each case, in one HTML report.
 
     Per case and zone (hood, spoon, trajectory): Roberts (the case as written and each
@@ -276,6 +284,7 @@ def compare(cases: tuple[Path, ...], out: Path, dem_dirs: tuple[str, ...], run_d
     from chutecli.analysis.comparison import compare_operating_point
     from chutecli.analysis.dem_tables import read_dem_results
     from chutecli.report.html import write_report
+    from chutecli.report.liner_report import WearBasis
     from chutecli.spec.loader import load_case
     from chutecli.spec.recordings import load_recordings
 
@@ -298,7 +307,8 @@ def compare(cases: tuple[Path, ...], out: Path, dem_dirs: tuple[str, ...], run_d
                     for i, case in enumerate(loaded, start=1)]
         ops = [compare_operating_point(i, case, recs, mu_e, dem)
                for i, (case, recs, dem) in enumerate(zip(loaded, recordings, dems), start=1)]
-        files = write_report(ops, folder, views=views)
+        wear = WearBasis(wear_constant, liner_thickness_m, wear_source) if wear_constant is not None else None
+        files = write_report(ops, folder, views=views, wear=wear)
     for op in ops:
         for row in op.comparison.rows:
             if row.get("exit_error_pct") is not None and row.get("bins"):

@@ -74,6 +74,18 @@ ENGINE_FINNIE_K = 1.0
 #: mesh per liner dump are in :data:`LINER_FORCE_FILE`.
 LINER_DUMP_PREFIX = "dumps/liners_"
 LINER_FORCE_FILE = "dumps/liner_forces.txt"
+#: Particle-wall contacts (``compute wall/gran/local``: mesh index, facet and particle ids, the
+#: particle's velocity, the contact force) for the impact-rate and residence maps
+#: (chutecli.analysis.liner_contacts), sampled :data:`CONTACT_SAMPLES_PER_IMPACT` times within
+#: the shortest expected impact (the Hertz time at the fastest speed) over the last
+#: :data:`IMPACT_WINDOW_S` of the run (every few steps, the dump is large).  LIGGGHTS allows one
+#: mesh wall fix, so the dump holds the belts' contacts too; the reduction keeps the liners'.
+LINER_CONTACT_FILE = "dumps/liner_contacts.txt"
+CONTACT_SAMPLES_PER_IMPACT = 2
+#: Simulated time of the contact dump at the end of the run [s], at most a quarter of the run.
+IMPACT_WINDOW_S = 0.2
+#: Columns of the contact dump, in the order the deck asks for them.
+CONTACT_COLUMNS = ("mesh", "facet", "particle", "vx", "vy", "vz", "fx", "fy", "fz")
 
 # --------------------------------------------------------------------------- filters
 # One rule for everything written into a deck.  A value reaches the text either
@@ -239,6 +251,9 @@ def deck_context(case: Case, meshes: dict[str, TriMesh], *, n_procs: int = 1) ->
         obj = getattr(case, section)
         if obj is not None and obj.liner not in liners_used:
             liners_used.append(obj.liner)
+    skirts = case.receiving_conveyor.skirts if case.receiving_conveyor is not None else None
+    if skirts is not None and skirts.liner not in liners_used:
+        liners_used.append(skirts.liner)
     mat = material_context(case, liners_used)
     liner_type, diameters = mat["liner_type"], mat["diameters_m"]
 
@@ -280,6 +295,11 @@ def deck_context(case: Case, meshes: dict[str, TriMesh], *, n_procs: int = 1) ->
             motion = f"surface_vel {fmt(rc.belt_speed_mps * math.cos(inc))} 0.0 {fmt(rc.belt_speed_mps * math.sin(inc))}"
             comment = f"receiving_conveyor.belt_speed_mps = {rc.belt_speed_mps:g}"
             liner = rc.liner
+        elif name == "skirts":
+            sk = case.receiving_conveyor.skirts
+            liner, motion = sk.liner, ""
+            comment = (f"receiving_conveyor.skirts: boards {sk.spacing_m:g} m apart, {sk.height_m:g} m high, "
+                       f"{sk.gap_m:g} m above the belt, liner {liner}")
         else:
             section = name.split("_")[0]
             liner = getattr(case, section).liner
@@ -292,6 +312,9 @@ def deck_context(case: Case, meshes: dict[str, TriMesh], *, n_procs: int = 1) ->
     dump_every = max(1, int(round(dem.dump_interval_s / dt)))
     thermo_every = max(1, int(round(1.0 / THERMO_PER_S / dt)))
     liner_dump_every = max(1, dump_every // LINER_DUMPS_PER_DUMP)
+    impact_every = max(1, int(plan.steps_per_collision // CONTACT_SAMPLES_PER_IMPACT))
+    impact_window_s = min(IMPACT_WINDOW_S, 0.25 * dem.duration_s)
+    impact_from_step = max(2, n_steps - int(round(impact_window_s / dt)))
     mass_flow = fc.mass_flow_kgs
     return {
         "version": __version__,
@@ -328,6 +351,11 @@ def deck_context(case: Case, meshes: dict[str, TriMesh], *, n_procs: int = 1) ->
         "dump_pattern": "dumps/particles_*.bin",
         "dump_columns": DUMP_COLUMNS,
         "liner_meshes": [e.id for e in mesh_entries if e.stressed],
+        "wall_meshes": [e.id for e in mesh_entries if not e.stressed],
+        "impact_every": impact_every,
+        "impact_from_step": impact_from_step,
+        "impact_window_s": impact_window_s,
+        "contact_file": LINER_CONTACT_FILE,
         "liner_dump_every": liner_dump_every,
         "liner_dump_prefix": LINER_DUMP_PREFIX,
         "liner_force_file": LINER_FORCE_FILE,

@@ -106,6 +106,11 @@ class RunManifest(BaseModel):
     receiving_inclination_deg: Optional[float] = None
     #: Liner meshes whose stress and Finnie wear the engine tracked and dumped (``dumps/liners_<mesh>_<step>.vtk``).
     liner_meshes: list[str] = Field(default_factory=list)
+    #: Every mesh of the deck's ``fix walls``, in its order: the mesh index of the contact dump
+    #: (``dumps/liner_contacts.txt``); empty for runs without one.
+    wall_meshes: list[str] = Field(default_factory=list)
+    #: Steps between the contact dump's samples.
+    impact_every: Optional[int] = None
     belt_radius_m: Optional[float] = Field(None, gt=0, allow_inf_nan=False)
     inclination_deg: Optional[float] = Field(None, allow_inf_nan=False)
     # bench runs

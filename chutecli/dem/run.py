@@ -83,6 +83,8 @@ class TransferTemplate:
             receiving_belt_width_m=receiving_belt_width_m(c) if c.receiving_conveyor else None,
             receiving_inclination_deg=c.receiving_conveyor.inclination_deg if c.receiving_conveyor else None,
             liner_meshes=list(ctx["liner_meshes"]),
+            wall_meshes=[m.id for m in ctx["meshes"]] if ctx["liner_meshes"] else [],
+            impact_every=ctx["impact_every"] if ctx["liner_meshes"] else None,
             belt_radius_m=c.feed_conveyor.belt_radius_m,
             inclination_deg=c.feed_conveyor.inclination_deg,
             box_lo=tuple(ctx["box_lo"]),

@@ -27,7 +27,11 @@
     about the y axis through the point below the spoon's exit (else the hood's exit),
     from 0.3 m upstream of that exit (else 0.2 m past the pulley centre) for
     ``receiving_length_m`` + 0.3 m along the belt, as wide as the widest of the belt and
-    the chutes; normals up.
+    the chutes (or ``receiving_conveyor.belt_width_m``); normals up.
+``skirts``
+    With ``receiving_conveyor.skirts``: two vertical boards at y = ±spacing/2 along the
+    belt, ``gap_m`` to ``gap_m + height_m`` above its surface (measured along its normal),
+    over the skirts' x range clipped to the modelled belt; normals towards the centre line.
 
 Arcs are facetted with vertices on the true circle and equal facet angles, as many as
 :func:`~chutecli.geometry.mesh.facets_for_arc` asks for the chord tolerance
@@ -39,6 +43,7 @@ from __future__ import annotations
 
 import math
 import re
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
@@ -192,8 +197,26 @@ def _pulley(case: Case) -> TriMesh:
     return orient_facets(mesh, outward)
 
 
-def _receiving_belt(case: Case, exits: dict[str, NDArray[np.float64]], upstream_x_m: float,
-                    free_stream_reach_m: float | None) -> TriMesh:
+@dataclass(frozen=True)
+class BeltLine:
+    """The receiving belt's centre line in the x-z plane: s along it from ``pivot`` (the point
+    below the last chute's exit) in the direction of travel ``along``; the model's belt runs
+    from ``s_start_m`` to ``s_end_m``."""
+
+    pivot: NDArray[np.float64]
+    along: NDArray[np.float64]
+    s_start_m: float
+    s_end_m: float
+
+    def point(self, s_m: float) -> NDArray[np.float64]:
+        return self.pivot + s_m * self.along
+
+    def s_at_x(self, x_m: float) -> float:
+        return (x_m - float(self.pivot[0])) / float(self.along[0])
+
+
+def _belt_line(case: Case, exits: dict[str, NDArray[np.float64]], upstream_x_m: float,
+               free_stream_reach_m: float | None) -> BeltLine:
     """The receiving belt runs under the whole transfer, from ``upstream_x_m`` to
     ``receiving_length_m`` past where the stream leaves the last surface, so that
     material spilt past the spoon lands on it as it would on the rig."""
@@ -211,17 +234,48 @@ def _receiving_belt(case: Case, exits: dict[str, NDArray[np.float64]], upstream_
     x_start = min(x_pivot, upstream_x_m)
     alpha = math.radians(rc.inclination_deg)
     d = np.array([math.cos(alpha), math.sin(alpha)])
-    start = np.array([x_pivot, rc.surface_z_m]) + (x_start - x_pivot) / math.cos(alpha) * d
-    end = np.array([x_pivot, rc.surface_z_m]) + case.dem.receiving_length_m * d
-    mesh = extrude_xz("receiving_belt", np.array([start, end]), receiving_belt_width_m(case) / 2)
+    return BeltLine(np.array([x_pivot, rc.surface_z_m]), d, (x_start - x_pivot) / math.cos(alpha),
+                    case.dem.receiving_length_m)
+
+
+def _receiving_belt(case: Case, line: BeltLine) -> TriMesh:
+    mesh = extrude_xz("receiving_belt", np.array([line.point(line.s_start_m), line.point(line.s_end_m)]),
+                      receiving_belt_width_m(case) / 2)
     return orient_facets(mesh, (0.0, 0.0, 1.0))
 
 
+def _skirts(case: Case, line: BeltLine) -> TriMesh | None:
+    """Two vertical boards at y = ±spacing/2, from ``gap_m`` to ``gap_m + height_m`` above the belt,
+    along it over the skirts' x range clipped to the modelled belt; normals towards the centre line.
+    None when the skirts lie wholly off the modelled belt."""
+    rc = case.receiving_conveyor
+    extent = case.skirts_x_m()
+    if rc is None or rc.skirts is None or extent is None:
+        return None
+    sk = rc.skirts
+    s0 = max(line.s_at_x(extent[0]), line.s_start_m)
+    s1 = min(line.s_at_x(extent[1]), line.s_end_m)
+    if not s1 > s0:
+        return None
+    normal = np.array([-line.along[1], line.along[0]])
+    lo, hi = sk.gap_m * normal, (sk.gap_m + sk.height_m) * normal
+    a, b = line.point(s0), line.point(s1)
+    # a board is the quadrilateral (a+lo, b+lo, b+hi, a+hi) in x-z, standing at y = ±spacing/2
+    outline = np.array([a + lo, b + lo, b + hi, a + hi])
+    boards = []
+    for side in (1.0, -1.0):
+        pts = np.column_stack([outline[:, 0], np.full(4, side * sk.spacing_m / 2), outline[:, 1]])
+        board = TriMesh("skirts", np.array([[pts[0], pts[1], pts[2]], [pts[0], pts[2], pts[3]]]))
+        boards.append(orient_facets(board, (0.0, -side, 0.0)))
+    return merge("skirts", boards)
+
+
 def receiving_belt_width_m(case: Case) -> float:
-    """Width of the receiving belt's surface in the model [m]: the widest of the feed belt and the chutes."""
-    widths = [case.feed_conveyor.belt_width_m]
-    widths += [arc.width_m for arc in (case.hood, case.spoon) if arc is not None]
-    return float(max(widths))
+    """Width of the receiving belt's surface in the model [m]: ``receiving_conveyor.belt_width_m``,
+    else the widest of the feed belt and the chutes."""
+    width = case.receiving_belt_width_m
+    assert width is not None, "a case without a receiving conveyor has no receiving belt"
+    return float(width)
 
 
 def transfer_meshes(case: Case, *, free_stream_reach_m: float | None = None) -> dict[str, TriMesh]:
@@ -251,7 +305,11 @@ def transfer_meshes(case: Case, *, free_stream_reach_m: float | None = None) -> 
     if case.receiving_conveyor is not None:
         chute_x = [m.bounds[0][0] for k, m in meshes.items() if k not in ("feed_belt", "pulley")]
         upstream = min(chute_x) - RECEIVING_UPSTREAM_M if chute_x else RECEIVING_PULLEY_OFFSET_M
-        meshes["receiving_belt"] = _receiving_belt(case, exits, upstream, free_stream_reach_m)
+        line = _belt_line(case, exits, upstream, free_stream_reach_m)
+        meshes["receiving_belt"] = _receiving_belt(case, line)
+        skirts = _skirts(case, line)
+        if skirts is not None:
+            meshes["skirts"] = skirts
     for name, mesh in meshes.items():
         assert MESH_NAME.match(name) and mesh.name == name, name
     return meshes

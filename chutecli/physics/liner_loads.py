@@ -193,3 +193,32 @@ def wear_life_s(thickness_m: float, wear_depth_rate: ArrayLike) -> NDArray[np.fl
     rate = np.asarray(wear_depth_rate, dtype=float)
     with np.errstate(divide="ignore"):
         return np.where(rate > 0, thickness_m / np.where(rate > 0, rate, 1.0), np.inf)
+
+
+def settled_load_depth_m(mass_flow_kgs: float, bulk_density_kgm3: float, belt_speed_mps: float,
+                         loading_width_m: float) -> float:
+    r"""Mean depth of the load once it moves with the belt, spread over a loading width [m].
+
+    .. math:: h = \dot m / (\rho_b\, v_b\, W)
+
+    The depth a skirted belt must contain: a load deeper than the skirt boards are high
+    spills over them (CEMA's skirtboard height rule uses the same continuity, with a
+    surcharge profile instead of a flat one; flat is the mean).
+
+    Parameters
+    ----------
+    mass_flow_kgs : mass flow [kg/s], >= 0
+    bulk_density_kgm3 : loose bulk density [kg/m³], > 0
+    belt_speed_mps : receiving belt speed [m/s], > 0
+    loading_width_m : width the load spreads over (the skirts' spacing) [m], > 0
+
+    Examples
+    --------
+    5 t/h of the paper's pellets (514.5 kg/m³) on a 2 m/s belt between skirts 0.2 m apart:
+
+    >>> round(1000 * settled_load_depth_m(5 / 3.6, 514.5, 2.0, 0.2), 2)
+    6.75
+    """
+    if mass_flow_kgs < 0 or bulk_density_kgm3 <= 0 or belt_speed_mps <= 0 or loading_width_m <= 0:
+        raise ValueError("mass flow must be >= 0 and bulk density, belt speed and loading width > 0")
+    return mass_flow_kgs / (bulk_density_kgm3 * belt_speed_mps * loading_width_m)

@@ -27,7 +27,7 @@ from chutecli.errors import CaseError
 from chutecli.geometry.arcs import arc_point, first_impact, flow_direction
 from chutecli.physics import chute_flow as cf
 from chutecli.physics.flight import fly_states
-from chutecli.physics.liner_loads import impact_normal_force_n, impact_pressure_pa
+from chutecli.physics.liner_loads import impact_normal_force_n, impact_pressure_pa, settled_load_depth_m
 from chutecli.predict.trajectory import material_terminal_velocity, stream_launch, stream_width, study_trajectories
 from chutecli.spec.model import Case
 
@@ -662,4 +662,59 @@ def design_checks(result: TransferFlow) -> list[Check]:
                 bool(angle <= rules.landing_angle_deg),
                 f"the stream lands at {angle:.1f} deg to the receiving belt",
             ))
+    if case.receiving_conveyor is not None and result.landing is not None:
+        checks += belt_checks(result)
     return checks
+
+
+def landing_stream_width_m(result: TransferFlow) -> float:
+    """Width of the stream where it leaves the last surface [m] (the burden's width without chutes)."""
+    last = result.zones[-1] if result.zones else None
+    if last is None:
+        return float(stream_width(result.case))
+    width = _width_function(result.case, last.zone)
+    return float(width(last.exit_theta_deg)) if callable(width) else float(width)
+
+
+def belt_checks(result: TransferFlow) -> list[Check]:
+    """Where the stream lands on the receiving belt against the belt and its skirt boards.
+
+    Without skirts, the stream's width at landing against the belt's width (spill off the
+    edges).  With skirts: the stream's width against their spacing and its landing point
+    inside their length (both: lands inside the skirts), the settled load's depth against
+    their height (:func:`chutecli.physics.liner_loads.settled_load_depth_m`: spills over
+    them) and the gap under them against the smallest particle (leaks under them).
+    """
+    case = result.case
+    rc = case.receiving_conveyor
+    width = landing_stream_width_m(result)
+    x = float(result.landing.x_m[-1])
+    if rc.skirts is None:
+        belt = case.receiving_belt_width_m
+        return [Check("spill_risk", width / belt, "stream no wider than the belt", bool(width <= belt),
+                      f"the stream lands {1000 * width:.0f} mm wide on a {1000 * belt:.0f} mm belt without skirts")]
+    sk = rc.skirts
+    start, end = case.skirts_x_m()
+    inside = start <= x <= end and width <= sk.spacing_m
+    checks = [Check("landing_in_skirts", width / sk.spacing_m, "stream lands between the skirt boards",
+                    bool(inside), f"the stream lands {1000 * width:.0f} mm wide at x = {x:.3f} m; the boards are "
+                                  f"{1000 * sk.spacing_m:.0f} mm apart from x = {start:.3f} to {end:.3f} m")]
+    if rc.belt_speed_mps > 0:
+        depth = settled_load_depth_m(case.feed_conveyor.mass_flow_kgs, case.material.bulk_density_kgm3,
+                                     rc.belt_speed_mps, sk.spacing_m)
+        checks.append(Check("skirt_height", depth, f"settled load below the boards' {1000 * sk.height_m:.0f} mm",
+                            bool(depth < sk.height_m),
+                            f"the load settles {1000 * depth:.1f} mm deep between the boards at belt speed"))
+    smallest = smallest_particle_diameter_m(case)
+    checks.append(Check("skirt_seal", sk.gap_m / smallest, "gap under the boards below the smallest particle",
+                        bool(sk.gap_m < smallest),
+                        f"{1000 * sk.gap_m:.1f} mm gap under the boards against {1000 * smallest:.2f} mm particles"))
+    return checks
+
+
+def smallest_particle_diameter_m(case: Case) -> float:
+    """The smallest particle of the material [m]: its one diameter, else its finest size fraction."""
+    m = case.material
+    if m.size_distribution is None:
+        return float(m.particle_diameter_m)
+    return float(min(f.diameter_m for f in m.size_distribution))

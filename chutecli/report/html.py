@@ -363,7 +363,22 @@ def _views_3d(op: OperatingPointComparison, slug: str) -> list[View3D]:
     return [View3D(f"{slug}_{v.stem}.png", v.title, v.png, v.caption) for v in comparison_views(op)]
 
 
-def _case_section(op: OperatingPointComparison, out: Path, files: list[Path], views: bool = True) -> tuple[dict, dict]:
+def _liner_section(op: OperatingPointComparison, slug: str, wear) -> Optional[dict]:
+    """The liner and belt section of one operating point (:mod:`chutecli.report.liner_report`), its
+    DEM liner plot as a :class:`Plot`."""
+    from chutecli.report.liner_report import liner_section
+
+    flow_loads = op.default_flow.liner_loads() if op.flows else {}
+    section = liner_section(op.dem.summary if op.dem is not None else None,
+                            op.dem.directory if op.dem is not None else None, flow_loads, wear)
+    if section is not None:
+        section["plot"] = (Plot(f"{slug}_liners.png", f"Liner loads along θ (DEM): {op.case.name}", section["png"])
+                           if section["png"] is not None else None)
+    return section
+
+
+def _case_section(op: OperatingPointComparison, out: Path, files: list[Path], views: bool = True,
+                  wear=None) -> tuple[dict, dict]:
     """One operating point: its plots and tables written beside the report; the template's and
     summary.json's views of it.  ``views``: the off-screen 3-D pictures too (a few seconds each)."""
     slug = _slug(op.index)
@@ -374,7 +389,9 @@ def _case_section(op: OperatingPointComparison, out: Path, files: list[Path], vi
     inputs = inputs_frame(op)
     checks = checks_frame(op)
     bins = op.comparison.bins_frame()
-    for p in [*views_3d, geometry, *velocity]:
+    liners = _liner_section(op, slug, wear)
+    liner_plots = [liners["plot"]] if liners is not None and liners["plot"] is not None else []
+    for p in [*views_3d, geometry, *velocity, *liner_plots]:
         files.append(atomic_write(out / p.file, lambda path, b=p.png: path.write_bytes(b)))
     files.append(write_csv(out / f"{slug}_inputs.csv", inputs))
     files.append(write_csv(out / f"{slug}_checks.csv", checks))
@@ -396,6 +413,7 @@ def _case_section(op: OperatingPointComparison, out: Path, files: list[Path], vi
         "errors": error_tables, "checks": checks_table(op), "notes": op.comparison.notes,
         "dem": op.dem.summary if op.dem is not None else None,
         "dem_dir": str(op.dem.directory) if op.dem is not None else "",
+        "liners": liners,
     }
     summary = {
         "index": op.index, "name": op.case.name, "source": op.case.source,
@@ -403,20 +421,22 @@ def _case_section(op: OperatingPointComparison, out: Path, files: list[Path], vi
         "checks": checks.to_dict("records"), "notes": op.comparison.notes,
         "roberts": {label: flow.summary() for label, flow in op.flows.items()},
         "dem": {"directory": str(op.dem.directory), "summary": op.dem.summary} if op.dem is not None else None,
-        "plots": [p.file for p in (*views_3d, geometry, *velocity)],
+        "plots": [p.file for p in (*views_3d, geometry, *velocity, *liner_plots)],
+        "liners": {k: v for k, v in liners.items() if k not in ("png", "plot")} if liners is not None else None,
     }
     return section, summary
 
 
 def write_report(ops: list[OperatingPointComparison], out: Path, diagnosis: Optional[dict] = None,
-                 views: bool = True) -> list[Path]:
+                 views: bool = True, wear=None) -> list[Path]:
     """Write report.html, the plots (PNG), the tables (CSV) and summary.json into ``out``.
 
     The page leads with the answer (exit velocity and its error per method, the design checks
     that fail, the diagnosis verdict), then the velocity plots, the geometry, the diagnosis
     (``chute diagnose``: the section of :func:`chutecli.report.diagnosis.diagnosis_section`),
     the tables, and the inputs folded away.  ``views``: the geometry section opens with the
-    off-screen 3-D views (:mod:`chutecli.report.views`) of every operating point.
+    off-screen 3-D views (:mod:`chutecli.report.views`) of every operating point.  ``wear``: a
+    :class:`chutecli.report.liner_report.WearBasis` for the liner section's wear lives (none without).
     """
     from chutecli import __version__
 
@@ -424,7 +444,7 @@ def write_report(ops: list[OperatingPointComparison], out: Path, diagnosis: Opti
     files: list[Path] = []
     sections, summary_cases = [], []
     for op in ops:
-        section, summary = _case_section(op, out, files, views)
+        section, summary = _case_section(op, out, files, views, wear)
         sections.append(section)
         summary_cases.append(summary)
     all_rows = [row for op in ops for row in op.comparison.rows]
@@ -436,7 +456,8 @@ def write_report(ops: list[OperatingPointComparison], out: Path, diagnosis: Opti
     html = _environment().get_template(TEMPLATE).render(
         version=__version__, cases=sections, summary=_cells(all_rows, summary_cols), spread_note=SPREAD_NOTE,
         lead=velocity[0] if velocity else None, more_velocity=velocity[1:],
-        n_plots=sum(1 + len(s["velocity"]) + len(s["views_3d"]) for s in sections) + (len(diagnosis["plots"]) if diagnosis else 0),
+        n_plots=sum(1 + len(s["velocity"]) + len(s["views_3d"]) + int(bool(s["liners"] and s["liners"]["plot"]))
+                    for s in sections) + (len(diagnosis["plots"]) if diagnosis else 0),
         diagnosis=diagnosis,
     )
     files.append(write_json(out / "summary.json", {"cases": summary_cases, "comparison": all_rows,

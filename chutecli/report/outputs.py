@@ -55,9 +55,13 @@ def _liner_outputs(result) -> list[Path]:
     """liners.csv, liners.vtu and liners.png of a run whose deck tracked the liners (none for older runs)."""
     from chutecli.analysis.liners import add_analytic, reduce_liners, write_liner_outputs
 
+    from chutecli.analysis.liner_contacts import reduce_contacts
+
     maps = reduce_liners(result.directory, result.manifest, result.steady_from_s, result.steady_to_s)
     if maps is None:
         return []
+    maps.add_contacts(reduce_contacts(result.directory, result.manifest, maps.facets, result.steady_from_s,
+                                      result.steady_to_s))
     result.liners = add_analytic(maps, result.manifest.case_source)
     return write_liner_outputs(maps, result.directory)
 
@@ -74,8 +78,9 @@ def _belt_outputs(result, steady_files: list[Path]) -> list[Path]:
     columns = dump_columns(d / "dumps") if any(p.suffix == ".bin" for p in steady_files) else None
     frames = (f for p in steady_files for f in iter_frames(p, columns if p.suffix == ".bin" else None))
     fed = (m.mass_flow_kgs or 0.0) * (result.steady_to_s - result.steady_from_s)
-    result.belt = belt_load(frames, BeltFrame.from_stl(stl, m.receiving_belt_speed_mps), max(m.particle_diameters_m),
-                            fed_kg=fed or None)
+    skirts = d / "meshes" / "skirts.stl"
+    belt = BeltFrame.from_stl(stl, m.receiving_belt_speed_mps, skirts if skirts.is_file() else None)
+    result.belt = belt_load(frames, belt, max(m.particle_diameters_m), fed_kg=fed or None)
     return [write_csv(d / "belt_load.csv", result.belt.profile)]
 
 

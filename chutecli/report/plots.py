@@ -156,6 +156,11 @@ LINER_PANELS = (
     ("shear_stress_pa", "shear stress [kPa]", 1e-3),
     ("wear_power_wm2", "Finnie wear power per unit k [W/m²]", 1.0),
 )
+#: Drawn too where the run has a contact dump (chutecli.analysis.liner_contacts).
+CONTACT_PANELS = (
+    ("impact_rate_hz_m2", "impacts [1/(m² s)]", 1.0),
+    ("residence_s", "residence [s] (Little's law)", 1.0),
+)
 
 
 def plot_liner_maps(facets, path: Path, *, analytic=None) -> None:
@@ -166,13 +171,15 @@ def plot_liner_maps(facets, path: Path, *, analytic=None) -> None:
     dashed beside the DEM (the analytic counterparts of :mod:`chutecli.physics.liner_loads`).
     """
     strips = [m for m in ("hood", "spoon") if (facets["mesh"] == m).any()]
-    fig, axes = plt.subplots(len(LINER_PANELS), 1, figsize=(7, 8), sharex=True)
-    for ax, (column, label, scale) in zip(axes, LINER_PANELS):
+    panels = [p for p in (*LINER_PANELS, *CONTACT_PANELS) if p[0] in facets]
+    fig, axes = plt.subplots(len(panels), 1, figsize=(7, 2.7 * len(panels)), sharex=True)
+    for ax, (column, label, scale) in zip(np.atleast_1d(axes), panels):
         for mesh in strips:
             rows = facets[facets["mesh"] == mesh]
             theta, lane = rows["theta_deg"].round(0), rows["y_m"].round(3)
             area = rows["area_m2"]
-            load = rows[column] * area
+            # a residence with no arrival in the window is infinite: not drawn
+            load = rows[column].replace([np.inf, -np.inf], np.nan) * area
             per_lane = load.groupby([theta, lane]).sum() / area.groupby([theta, lane]).sum()
             top = per_lane.groupby(level=0).max()
             mean = load.groupby(theta).sum() / area.groupby(theta).sum()
@@ -191,7 +198,7 @@ def plot_liner_maps(facets, path: Path, *, analytic=None) -> None:
         ax.grid(alpha=0.3)
         if strips:
             ax.legend(fontsize=7)
-    axes[-1].set_xlabel("θ [deg] (Roberts' angle from each arc's centre)")
+    np.atleast_1d(axes)[-1].set_xlabel("θ [deg] (Roberts' angle from each arc's centre)")
     fig.suptitle("Liner loads over the steady window (DEM)", fontsize=10)
     fig.tight_layout()
     fig.savefig(path, format="png", **_STYLE)

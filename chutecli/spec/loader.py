@@ -158,6 +158,16 @@ def _check_references(case: Case, source: str | Path) -> None:
                 raise CaseError(source, f"design.{name}.liner", f"unknown liner {surface.liner!r} (liners: {known})")
         if case.receiving_conveyor is None:
             raise CaseError(source, "receiving_conveyor", "missing: design needs the belt the stream is delivered to")
+    skirts = case.receiving_conveyor.skirts if case.receiving_conveyor is not None else None
+    if skirts is not None:
+        if skirts.liner not in case.liners:
+            known = ", ".join(sorted(case.liners)) or "none defined"
+            raise CaseError(source, "receiving_conveyor.skirts.liner", f"unknown liner {skirts.liner!r} (liners: {known})")
+        width = case.receiving_belt_width_m
+        if not skirts.spacing_m < width:
+            raise CaseError(source, "receiving_conveyor.skirts.spacing_m",
+                            f"expected a spacing below the receiving belt's width ({width:g} m): the boards stand "
+                            f"on the belt, got {skirts.spacing_m:g}")
     if case.hood is None and case.chute_flow.hood_entry is not None:
         raise CaseError(source, "chute_flow.hood_entry", "given but the case has no hood")
     if case.spoon is None and case.chute_flow.spoon_entry is not None:

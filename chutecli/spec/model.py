@@ -262,6 +262,26 @@ class Spoon(_Arc):
 LOWEST_LEVEL_M = -10.0
 
 
+#: Skirt boards without ``from_x_m`` start this far upstream of the last chute's exit [m]
+#: (the receiving belt of the DEM model starts there too: chutecli.geometry.transfer).
+SKIRT_UPSTREAM_M = 0.3
+
+
+class Skirts(_Section):
+    """Skirt boards: two vertical boards along the receiving belt, symmetric about its centre line,
+    that keep the load on the belt where it lands (CEMA's skirtboard, without the rubber seal)."""
+
+    #: Clear distance between the two boards [m]; each stands spacing/2 from the centre line.
+    spacing_m: SurfaceWidth
+    height_m: bounded(0.005, 2, "skirt board height above its lower edge [m]")
+    #: Gap between a board's lower edge and the belt's surface [m]: particles smaller than it pass under.
+    gap_m: bounded(0, 0.1, "gap between the boards' lower edge and the belt [m]: at most 100 mm") = 0.0
+    length_m: bounded(0.05, 20, "skirted length along the belt [m]")
+    #: Where the boards start, as x in the pulley frame [m]; default SKIRT_UPSTREAM_M before the last chute's exit.
+    from_x_m: Optional[Coordinate] = None
+    liner: Identifier
+
+
 class ReceivingConveyor(_Section):
     """The belt the stream lands on: its speed for the exit-velocity check, its surface level."""
     belt_speed_mps: bounded(0, 15, "receiving belt speed [m/s]; 0 for a stopped belt or a bin")
@@ -270,6 +290,9 @@ class ReceivingConveyor(_Section):
     #: below the exit of the last surface, and within the 10 m a free fall is followed for.
     surface_z_m: bounded(LOWEST_LEVEL_M, 0, "below the head pulley's centre and at most 10 m below it [m]")
     liner: Identifier
+    #: Width of the belt's surface [m]; default: the widest of the feed belt, hood and spoon.
+    belt_width_m: Optional[SurfaceWidth] = None
+    skirts: Optional[Skirts] = None
 
 
 class Entry(_Section):
@@ -701,3 +724,30 @@ class Case(_Section):
 
     def liner(self, name: str) -> Liner:
         return self.liners[name]
+
+    @property
+    def receiving_belt_width_m(self) -> Optional[float]:
+        """Width of the receiving belt's surface [m]: as stated, else the widest of the feed belt and the chutes."""
+        rc = self.receiving_conveyor
+        if rc is None:
+            return None
+        if rc.belt_width_m is not None:
+            return rc.belt_width_m
+        return max([self.feed_conveyor.belt_width_m] + [a.width_m for a in (self.hood, self.spoon) if a is not None])
+
+    def skirts_x_m(self) -> Optional[tuple[float, float]]:
+        """Where the skirt boards start and end, as x in the pulley frame [m] (None without skirts).
+
+        The start is ``from_x_m``, else SKIRT_UPSTREAM_M before the last chute's exit (the
+        pulley centre without chutes); the end is ``length_m`` further along the belt.
+        """
+        rc = self.receiving_conveyor
+        if rc is None or rc.skirts is None:
+            return None
+        sk = rc.skirts
+        if sk.from_x_m is not None:
+            start = sk.from_x_m
+        else:
+            last = self.spoon if self.spoon is not None else self.hood
+            start = (last.exit_point()[0] if last is not None else 0.0) - SKIRT_UPSTREAM_M
+        return start, start + sk.length_m * math.cos(math.radians(rc.inclination_deg))

@@ -206,8 +206,10 @@ def test_liner_maps_written_and_per_facet_forces_sum_to_the_engine_total(run_dir
     assert m["liner_meshes"] == ["hood", "hood_sides", "spoon", "spoon_sides"]
     for name in ("liners.csv", "liners.vtu", "liners.png"):
         assert name in m["tables"]["files"], name
+    from chutecli.analysis.liner_contacts import CONTACT_MAP_COLUMNS
+
     facets = pd.read_csv(run_dir / "liners.csv")
-    assert tuple(facets.columns) == LINER_COLUMNS
+    assert tuple(facets.columns) == LINER_COLUMNS + CONTACT_MAP_COLUMNS
     vtu = meshio.read(run_dir / "liners.vtu")
     assert len(vtu.cells_dict["triangle"]) == len(facets)
     assert np.allclose(vtu.cell_data_dict["normal_pressure_pa"]["triangle"], facets["normal_pressure_pa"])
@@ -220,6 +222,41 @@ def test_liner_maps_written_and_per_facet_forces_sum_to_the_engine_total(run_dir
             assert np.all(np.abs(dump.force_n - engine) <= 1e-5 * np.maximum(np.abs(engine), 1e-3)), (mesh, dump.step)
             loaded += np.abs(engine).max() > 0.1
     assert loaded > 20  # the check compared loaded meshes, not empty ones
+
+
+def test_hood_impacts_where_the_stream_meets_it_and_no_build_up(run_dir):
+    """From the run's contact dump (compute wall/gran/local): no impact on the hood upstream of
+    where the stream arrives (the measured θ = 47 deg plus 6 deg, the footprint of 10 mm spheres
+    at a grazing angle), a local peak of impacts there (within 6 deg), and at least one impact per
+    pellet fed over the window (each meets the hood; the rattling layer downstream meets it again:
+    recorded ~4.9 per pellet, most of them near the exit); the free-flowing pellets leave no hood
+    area with a residence over 0.1 s; re-reducing the dump gives the same counts."""
+    import math
+
+    from chutecli.analysis.liner_contacts import contact_maps
+    from chutecli.dem.manifest import read_manifest
+
+    arrival = load_case(SMOKE).chute_flow.hood_entry.theta_deg
+    facets = pd.read_csv(run_dir / "liners.csv")
+    hood = facets[facets["mesh"] == "hood"]
+    by_theta = hood.impacts.groupby(hood.theta_deg.round(0)).sum()
+    assert by_theta[by_theta.index > arrival + 6].sum() == 0
+    near = by_theta[(by_theta.index >= arrival - 6) & (by_theta.index <= arrival + 6)]
+    assert near.sum() > 0 and abs(near.idxmax() - arrival) < 6
+    summary = json.loads((run_dir / "summary.json").read_text())
+    contacts = summary["liners"]["contacts"]
+    t0, t1 = contacts["window_s"]
+    pellets = summary["feed_rate_kgs"] * (t1 - t0) / (919.2 * math.pi / 6 * 0.01**3)
+    assert hood.impacts.sum() >= pellets
+    assert contacts["meshes"]["hood"]["area_share_residence_over"]["0.1"] == 0.0
+    assert contacts["meshes"]["hood"]["impacts"] == int(hood.impacts.sum())
+    m = read_manifest(run_dir)
+    again = contact_maps(run_dir / "dumps" / "liner_contacts.txt", m.wall_meshes, m.timestep_s, m.impact_every,
+                         facets[LINER_COLUMNS_FOR_CONTACTS], t0, t1)
+    assert int(again.facets["impacts"].sum()) == int(facets["impacts"].sum())
+
+
+LINER_COLUMNS_FOR_CONTACTS = ["mesh", "facet", "area_m2", "theta_deg", "y_m"]
 
 
 def test_hood_peak_pressure_where_the_stream_meets_it(run_dir):

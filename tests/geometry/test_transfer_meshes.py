@@ -585,3 +585,77 @@ def test_mesh_provenance_names_the_keys_counts_and_chord_errors(all_cases, all_m
     stated = float(re.search(r"chord error ([0-9.e-]+) mm", line).group(1))
     assert stated == pytest.approx(gap_mm, rel=5e-3)  # printed to 3 significant figures
     assert "feed_conveyor.belt_radius_m" in prov["pulley"]
+
+
+# ----------------------------------------------------------------------------
+# skirt boards (receiving_conveyor.skirts)
+# ----------------------------------------------------------------------------
+
+SKIRTS = {"spacing_m": 0.2, "height_m": 0.12, "gap_m": 0.004, "length_m": 0.5, "liner": "polystone"}
+
+
+@pytest.mark.parametrize("incline", [0.0, 10.0])
+def test_skirt_boards_stand_on_the_belt_where_the_case_puts_them(incline):
+    # Through pyvista (VTK's own filters): two vertical boards, each a rectangle of
+    # length_m x height_m (area to 1e-9 relative: a rectangle's two triangles), at
+    # y = ±spacing/2 exactly, normals towards the centre line (VTK's float32 normals, 1e-6),
+    # their lower edge gap_m above the belt along its normal and their x range from
+    # 0.3 m before the spoon's exit (the default start) over length_m along the belt (1e-12 m).
+    import pyvista as pv
+
+    case = edited(HOOD, receiving_conveyor__skirts=SKIRTS, receiving_conveyor__inclination_deg=incline)
+    meshes = transfer_meshes(case)
+    boards = meshes["skirts"]
+    pd_ = polydata(boards)
+    sizes = pd_.compute_cell_sizes(length=False, volume=False)
+    assert sizes.cell_data["Area"].sum() == pytest.approx(2 * SKIRTS["length_m"] * SKIRTS["height_m"], rel=REL)
+    normals = pd_.compute_normals(cell_normals=True, point_normals=False, consistent_normals=False,
+                                  auto_orient_normals=False, split_vertices=False).cell_data["Normals"]
+    centres = pd_.cell_centers().points
+    assert np.allclose(np.abs(centres[:, 1]), SKIRTS["spacing_m"] / 2, atol=POS)
+    assert np.allclose(normals[:, 1], -np.sign(centres[:, 1]), atol=1e-6)
+    assert np.allclose(normals[:, [0, 2]], 0.0, atol=1e-6)
+    # against the belt: along its normal, from gap to gap + height above it
+    a = math.radians(incline)
+    along, up = np.array([math.cos(a), math.sin(a)]), np.array([-math.sin(a), math.cos(a)])
+    sp = case.spoon
+    exit_x = arc_point("spoon", sp.centre_m, sp.radius_m, sp.theta_end_deg)[0]
+    pivot = np.array([exit_x, case.receiving_conveyor.surface_z_m])
+    rel = xz(boards.vertices) - pivot
+    height = rel @ up
+    assert height.min() == pytest.approx(SKIRTS["gap_m"], abs=POS)
+    assert height.max() == pytest.approx(SKIRTS["gap_m"] + SKIRTS["height_m"], abs=POS)
+    s = rel @ along
+    assert s.min() == pytest.approx(-0.3 / math.cos(a), abs=POS)
+    assert s.max() - s.min() == pytest.approx(SKIRTS["length_m"], abs=POS)
+    assert isinstance(pv.wrap(pd_), pv.PolyData)
+    # inside the belt's width, and the deck takes them as a wall of the skirts' liner
+    assert boards.bounds[1][1] < meshes["receiving_belt"].bounds[1][1]
+
+
+def test_skirt_boards_are_clipped_to_the_modelled_belt_and_dropped_off_it():
+    # a from_x_m before the belt's start or a length past its end is cut at the belt's ends;
+    # skirts wholly past the belt are no mesh at all
+    long = edited(HOOD, receiving_conveyor__skirts={**SKIRTS, "from_x_m": -5.0, "length_m": 20.0})
+    m = transfer_meshes(long)
+    belt = m["receiving_belt"].bounds
+    assert m["skirts"].bounds[0][0] == pytest.approx(belt[0][0], abs=POS)
+    assert m["skirts"].bounds[1][0] == pytest.approx(belt[1][0], abs=POS)
+    beyond = edited(HOOD, receiving_conveyor__skirts={**SKIRTS, "from_x_m": 40.0})
+    assert "skirts" not in transfer_meshes(beyond)
+
+
+def test_skirts_are_validated_with_their_key_paths():
+    # the one loader: unknown liner, a spacing that does not fit on the belt, a negative height
+    with pytest.raises(CaseError, match=r"receiving_conveyor\.skirts\.liner: unknown liner 'steel'"):
+        edited(HOOD, receiving_conveyor__skirts={**SKIRTS, "liner": "steel"})
+    with pytest.raises(CaseError, match=r"receiving_conveyor\.skirts\.spacing_m: expected a spacing below the "
+                                        r"receiving belt's width \(0\.3 m\)"):
+        edited(HOOD, receiving_conveyor__skirts={**SKIRTS, "spacing_m": 0.3})
+    with pytest.raises(CaseError, match=r"receiving_conveyor\.skirts\.height_m: expected a value greater than or equal"):
+        edited(HOOD, receiving_conveyor__skirts={**SKIRTS, "height_m": -0.1})
+    with pytest.raises(CaseError, match=r"receiving_conveyor\.skirts\.spacing_m: expected a spacing below the "
+                                        r"receiving belt's width \(0\.18 m\)"):
+        edited(HOOD, receiving_conveyor__belt_width_m=0.18, receiving_conveyor__skirts=SKIRTS)
+    with pytest.raises(CaseError, match=r"receiving_conveyor\.skirts\.lenght_m: unknown key"):
+        edited(HOOD, receiving_conveyor__skirts={**SKIRTS, "lenght_m": 1.0})

@@ -199,3 +199,37 @@ def test_flow_table_of_a_hood_with_a_flight_gap_follows_an_independent_integrati
     tol = math.radians(0.5) ** 2 / 8 * curvature + 1e-6
     np.testing.assert_allclose(after.v_mps.to_numpy(), expected, rtol=0, atol=tol)
     assert tol < 1e-3  # the bound itself is tight enough to mean something
+
+
+def _checks(flow) -> dict:
+    return {c.name: c for c in flow.checks}
+
+
+def test_belt_checks_without_and_with_skirt_boards(paper_case_dict):
+    # Without skirts: the landing stream's width against the belt's.  With skirts placed round
+    # the analytic landing point: it lands inside them; the settled depth is
+    # m_dot / (rho_b v_b spacing) exactly (the same float operations); a gap wider than the
+    # pellets (4.65 mm) fails the seal, a board lower than the load fails the height, and the
+    # same boards moved downstream of the landing fail landing_in_skirts.
+    bare = predict_flow(_case(paper_case_dict))
+    landing_x = float(bare.landing.x_m[-1])
+    c = _checks(bare)
+    assert "spill_risk" in c and c["spill_risk"].ok and "landing_in_skirts" not in c
+    skirts = {"spacing_m": 0.2, "height_m": 0.1, "gap_m": 0.003, "length_m": 0.6, "from_x_m": landing_x - 0.2,
+              "liner": "polystone"}
+    fitted = _checks(predict_flow(_case(set_key(paper_case_dict, "receiving_conveyor.skirts", skirts))))
+    assert "spill_risk" not in fitted
+    assert fitted["landing_in_skirts"].ok and fitted["skirt_height"].ok and fitted["skirt_seal"].ok
+    case = _case(paper_case_dict)
+    depth = case.feed_conveyor.mass_flow_kgs / (case.material.bulk_density_kgm3
+                                                * case.receiving_conveyor.belt_speed_mps * 0.2)
+    assert fitted["skirt_height"].value == pytest.approx(depth, rel=1e-12)
+    leaky = _checks(predict_flow(_case(set_key(paper_case_dict, "receiving_conveyor.skirts",
+                                               {**skirts, "gap_m": 0.005, "height_m": 0.005}))))
+    assert not leaky["skirt_seal"].ok and not leaky["skirt_height"].ok
+    missed = _checks(predict_flow(_case(set_key(paper_case_dict, "receiving_conveyor.skirts",
+                                                {**skirts, "from_x_m": landing_x + 0.05}))))
+    assert not missed["landing_in_skirts"].ok
+    narrow = _checks(predict_flow(_case(set_key(paper_case_dict, "receiving_conveyor.skirts",
+                                                {**skirts, "spacing_m": 0.05}))))
+    assert not narrow["landing_in_skirts"].ok  # the 151 mm stream does not fit between boards 50 mm apart

@@ -120,7 +120,44 @@ def test_dem_run_and_report(dem_report):
     assert abs(rows[0]["exit_error_pct"]) < 25
     assert "DEM (dem_1)" in html and "mass balance" in html
     pngs = list(dem_report.glob("*.png"))
-    assert html.count("<img ") == len(pngs) == 3  # geometry with particles, hood, spoon (DEM only)
+    # geometry with particles, hood, spoon (DEM only), the DEM liner maps
+    assert html.count("<img ") == len(pngs) == 4
+    assert 'id="liners"' in html and "No wear life: no wear constant was given" in html
+
+
+@pytest.mark.dem
+def test_liner_section_shows_the_runs_peaks_belt_and_an_escaped_wear_basis(dem_report, tmp_path):
+    # The section's numbers are the DEM run's summary.json and Roberts' liner loads, printed to
+    # 3 significant figures; the wear life is thickness / (k x peak wear power) to the same 3
+    # figures; the user's --wear-source reaches the page escaped, like the case text.
+    from chutecli.report.liner_report import YEAR_S
+
+    out = tmp_path / "wear"
+    res = run("compare", SMOKE, "--out", out, "--dem", dem_report / "dem_1", "--wear-constant", 2e-12,
+              "--liner-thickness", 0.01, "--wear-source", "<script>alert(3)</script> & a guess")
+    assert res.exit_code == 0, res.output
+    html = (out / "report.html").read_text()
+    assert "<script>alert(3)" not in html and "&lt;script&gt;alert(3)&lt;/script&gt; &amp; a guess" in html
+    dem = json.loads((dem_report / "dem_1" / "summary.json").read_text())
+    section = json.loads((out / "summary.json").read_text())["cases"][0]["liners"]
+    rows = {r["mesh"]: r for r in section["liners"]}
+    for mesh, peaks in dem["liners"]["peaks"].items():
+        row = rows[mesh]
+        assert row["pressure"] == f"{peaks['normal_pressure_pa']['peak']:.3g}"
+        assert f"θ = {peaks['normal_pressure_pa']['theta_deg']:.1f}°" in row["pressure_at"]
+        wear = peaks["wear_power_wm2"]["peak"]
+        if wear > 0:
+            life = 0.01 / (2e-12 * wear)
+            expected = f"{life / YEAR_S:.3g} years" if life >= YEAR_S else f"{life / 3600:.3g} h"
+            assert row["life"] == expected, mesh
+        assert f"<td>{row['pressure']}</td>" in html
+    flow = predict_flow(load_case(SMOKE)).liner_loads()
+    analytic = {r["zone"]: r for r in section["analytic"]}
+    assert analytic["hood"]["impact"] == f"{flow['hood']['impact_pressure_pa']:.3g}"
+    belt = dict(section["belt"])
+    offset = dem["belt_load"]["centroid_offset_m"]
+    assert belt["centroid offset from the centre line (+ left of travel)"].startswith(f"{1000 * offset:.1f} mm")
+    assert f"{100 * dem['belt_load']['spill_share']:.1f} %" in html
 
 
 @pytest.mark.dem
