@@ -29,8 +29,7 @@ import pytest
 
 from chutecli.analysis.liner_contacts import contact_maps
 from chutecli.dem.deck import CONTACT_COLUMNS
-from chutecli.geometry.mesh import TriMesh, write_stl
-from tests.dem.test_liner_physics import DENSITY, DIAMETER_M, YOUNGS, _header, _plate, _run
+from tests.dem.test_liner_physics import DENSITY, DIAMETER_M, _header, _run, jet_insertion, write_jet_on_plate
 
 pytestmark = [
     pytest.mark.dem,
@@ -71,14 +70,7 @@ def test_impacts_and_residence_of_a_jet_on_a_plate(tmp_path):
     mdot, speed, alpha, e, dt = 0.05, 3.0, 60.0, 0.99, 1e-5
     a = math.radians(alpha)
     direction = np.array([math.cos(a), 0.0, -math.sin(a)])
-    plate = _plate("plate", np.zeros(3), 0.15, 6)
-    write_stl(plate, tmp_path / "plate.stl")
-    centre = -0.1 * direction
-    u = np.array([0.0, 1.0, 0.0]) * 0.015
-    w = np.cross(direction, [0.0, 1.0, 0.0]) * 0.015
-    face = TriMesh("face", np.array([[centre - u - w, centre + u - w, centre + u + w],
-                                     [centre - u - w, centre + u + w, centre - u + w]]))
-    write_stl(face, tmp_path / "face.stl")
+    plate = write_jet_on_plate(tmp_path, direction)
     every, start, total = 4, 15000, 30000
     columns = " ".join(f"c_wc[{i}]" for i in (7, 8, 9, 4, 5, 6, 10, 11, 12))  # as the transfer deck
     assert len(CONTACT_COLUMNS) == 9
@@ -86,13 +78,7 @@ def test_impacts_and_residence_of_a_jet_on_a_plate(tmp_path):
 fix plate all mesh/surface file plate.stl type 2
 fix walls all wall/gran model hertz tangential history mesh n_meshes 1 meshes plate
 compute wc all wall/gran/local id vel force
-fix pt all particletemplate/sphere 15485863 atom_type 1 density constant {DENSITY:g} radius constant {DIAMETER_M / 2:g}
-fix pdd all particledistribution/discrete 32452843 1 pt 1.0
-fix face all mesh/surface/planar file face.stl type 2
-fix ins all insert/stream seed 86028121 distributiontemplate pdd nparticles INF massrate {mdot:g} overlapcheck yes all_in yes &
-    vel constant {speed * direction[0]:.9g} 0 {speed * direction[2]:.9g} insertion_face face extrude_length 0.015
-fix integrate all nve/sphere
-thermo_modify lost ignore
+{jet_insertion(mdot, speed, direction)}
 run {start}
 dump contacts all local {every} dumps/contacts.txt {columns}
 dump truth all local 1 dumps/contacts_every_step.txt {columns}

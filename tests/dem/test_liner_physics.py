@@ -81,6 +81,31 @@ def _plate(name: str, centre, half: float, n: int = 1) -> TriMesh:
     return TriMesh(name, np.array(tris))
 
 
+def write_jet_on_plate(directory: Path, direction: np.ndarray) -> TriMesh:
+    """plate.stl (a 0.3 m square plate of 6 x 6 squares at the origin, normals up) and face.stl
+    (the insertion face: a 30 mm square normal to the jet, 0.1 m up-stream of the plate's centre)."""
+    plate = _plate("plate", np.zeros(3), 0.15, 6)
+    write_stl(plate, directory / "plate.stl")
+    centre = -0.1 * direction
+    u = np.array([0.0, 1.0, 0.0]) * 0.015
+    w = np.cross(direction, [0.0, 1.0, 0.0]) * 0.015
+    face = TriMesh("face", np.array([[centre - u - w, centre + u - w, centre + u + w],
+                                     [centre - u - w, centre + u + w, centre - u + w]]))
+    write_stl(face, directory / "face.stl")
+    return plate
+
+
+def jet_insertion(mdot: float, speed: float, direction: np.ndarray) -> str:
+    """Deck lines inserting the jet of 5 mm spheres through face.stl (:func:`write_jet_on_plate`)."""
+    return f"""fix pt all particletemplate/sphere 15485863 atom_type 1 density constant {DENSITY:g} radius constant {DIAMETER_M / 2:g}
+fix pdd all particledistribution/discrete 32452843 1 pt 1.0
+fix face all mesh/surface/planar file face.stl type 2
+fix ins all insert/stream seed 86028121 distributiontemplate pdd nparticles INF massrate {mdot:g} overlapcheck yes all_in yes &
+    vel constant {speed * direction[0]:.9g} 0 {speed * direction[2]:.9g} insertion_face face extrude_length 0.015
+fix integrate all nve/sphere
+thermo_modify lost ignore"""
+
+
 def test_single_impacts_follow_finnies_law_as_the_engine_integrates_it(tmp_path):
     """One frictionless sphere per plate at 2 m/s and angles 10-80 deg: the engine's wear per
     impact (wear x facet area summed over the plate) equals 2 m ∫ f(γ) |v| dv_n over the approach
@@ -140,25 +165,12 @@ def test_jet_on_a_plate_pushes_with_its_normal_momentum_flux(tmp_path):
     mdot, speed, alpha, e = 0.05, 3.0, 60.0, 0.06
     a = math.radians(alpha)
     direction = np.array([math.cos(a), 0.0, -math.sin(a)])
-    write_stl(_plate("plate", np.zeros(3), 0.15, 6), tmp_path / "plate.stl")
-    # the insertion face: a 30 mm square normal to the jet, 0.1 m up-stream of the plate's centre
-    centre = -0.1 * direction
-    u = np.array([0.0, 1.0, 0.0]) * 0.015
-    w = np.cross(direction, [0.0, 1.0, 0.0]) * 0.015
-    face = TriMesh("face", np.array([[centre - u - w, centre + u - w, centre + u + w],
-                                     [centre - u - w, centre + u + w, centre - u + w]]))
-    write_stl(face, tmp_path / "face.stl")
+    write_jet_on_plate(tmp_path, direction)
     steps_total, every = 40000, 500  # 0.4 s at 1e-5 s
     deck = _header(((-0.3, -0.2, -0.05), (0.3, 0.2, 0.2)), 2, 0.0, e, 1e-5) + f"""
 fix plate all mesh/surface/stress file plate.stl type 2 wear finnie
 fix walls all wall/gran model hertz tangential history mesh n_meshes 1 meshes plate
-fix pt all particletemplate/sphere 15485863 atom_type 1 density constant {DENSITY:g} radius constant {DIAMETER_M / 2:g}
-fix pdd all particledistribution/discrete 32452843 1 pt 1.0
-fix face all mesh/surface/planar file face.stl type 2
-fix ins all insert/stream seed 86028121 distributiontemplate pdd nparticles INF massrate {mdot:g} overlapcheck yes all_in yes &
-    vel constant {speed * direction[0]:.9g} 0 {speed * direction[2]:.9g} insertion_face face extrude_length 0.015
-fix integrate all nve/sphere
-thermo_modify lost ignore
+{jet_insertion(mdot, speed, direction)}
 fix f all ave/time 1 {every} {every} f_plate[1] f_plate[2] f_plate[3] file post/force.txt
 run {steps_total}
 """
