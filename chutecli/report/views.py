@@ -230,7 +230,7 @@ def liner_map_view(path: Path, title: str, meshes: Optional[Mapping[str, TriMesh
         return None
     plotter = _plotter(title)
     for name, mesh in (meshes or {}).items():
-        if name in ("feed_belt", "pulley", "receiving_belt"):  # the liners themselves are in the map
+        if name in ("feed_belt", "pulley", "receiving_belt", "skirts"):  # the liners themselves are in the map
             plotter.add_mesh(polydata(mesh), color="#bbbbbb", opacity=0.3)
     plotter.add_mesh(grid, scalars=field, preference="cell", cmap="inferno", show_edges=False,
                      scalar_bar_args=_scalar_bar(field))
