@@ -282,6 +282,7 @@ def main() -> None:
               f"{c2_late:.1f} s over its second half (flat: ratio {c2_late / c1:.2f})")
 
         n_procs = 2 if mpirun else 1
+        done = {"smoke": smoke}  # the runs that succeeded, by name
         print(f"\n  [must show] the 5 mm, 2 t/h transfer (hood, spoon, trajectory; 2 s simulated) on {n_procs} processes "
               f"(issue: <= 60 s on 2 cores):")
         for name in TRANSFER_5MM:
@@ -289,12 +290,13 @@ def main() -> None:
             r = chute_run(transfer, tmp / name, n_procs)
             if r is None:
                 continue
+            done[name] = tmp / name
             print(f"  {name}: k = {r['k']:g}, {r['wall']:.1f} s wall for chute dem run with its analysis "
                   f"(engine {r['engine_wall']:.1f} s), {r['cpu']:.1f} s CPU, {r['atoms']} particles at the end; {load()}")
             if name != TRANSFER_5MM[0]:
                 ref = ROOT / "cases" / "dem" / "results" / TRANSFER_5MM[0]
                 print(f"    {judged(tmp / name, ref, 'every bin', transfer)}")
-                if (tmp / TRANSFER_5MM[0] / "dem_velocity.csv").is_file():
+                if TRANSFER_5MM[0] in done:
                     print(f"    against this bench's own k = 1 run: {judged(tmp / name, tmp / TRANSFER_5MM[0], 'every bin', transfer)}")
 
         print(f"\n  [must show] 28 t/h hood and 35 t/h trajectory at their largest valid k on {n_procs} processes "
@@ -304,14 +306,16 @@ def main() -> None:
             r = chute_run(transfer, tmp / name, n_procs)
             if r is None:
                 continue
+            done[name] = tmp / name
             print(f"  {name}: k = {r['k']:g}, {r['duration']:g} s simulated, {r['wall']:.1f} s wall with its analysis "
                   f"(engine {r['engine_wall']:.1f} s), {r['cpu']:.1f} s CPU, {r['atoms']} parcels at the end; {load()}")
             print(f"    {judged(tmp / name, ROOT / 'cases' / 'dem' / 'results' / ref_name, on, transfer)}")
 
         print("\n  [must show] binary dump reading (>= 1 GB/s) and the reduction's peak memory (a few frames):")
-        for label, run_dir in (("smoke run", smoke), ("35 t/h trajectory at k = 2", tmp / FULL_SCALE[1][0])):
-            if not (run_dir / "run.json").is_file():
+        for label, name in (("smoke run", "smoke"), ("35 t/h trajectory at k = 2", FULL_SCALE[1][0])):
+            if name not in done:
                 continue
+            run_dir = done[name]
             r = binary_read(run_dir / "dumps")
             if r["frames"]:
                 print(f"  reading, {label}: {r['frames']} frames, {1000 * r['gb']:.1f} MB, median of {READ_REPEATS} "
