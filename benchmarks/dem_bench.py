@@ -224,6 +224,18 @@ def chute_run(case: Path, out: Path, n_procs: int) -> dict | None:
             "k": m.get("coarse_graining", 1.0), "duration": m["duration_s"]}
 
 
+def run_and_say(case: Path, out: Path, n_procs: int, done: dict) -> bool:
+    """:func:`chute_run`, its figures printed on one line and the run added to ``done``; False if it failed."""
+    r = chute_run(case, out, n_procs)
+    if r is None:
+        return False
+    done[case.stem] = out
+    print(f"  {case.stem}: k = {r['k']:g}, {r['duration']:g} s simulated, {r['wall']:.1f} s wall for chute dem run "
+          f"with its analysis (engine {r['engine_wall']:.1f} s), {r['cpu']:.1f} s CPU, {r['atoms']} particles at the "
+          f"end; {load()}")
+    return True
+
+
 def judged(run_dir: Path, ref_dir: Path, on: str, case: Path) -> str:
     """The run's tables against its full-size reference, with issue 11's tolerances, as one line."""
     from benchmarks.dem_coarse_graining import compare, recorded_bins
@@ -287,29 +299,18 @@ def main() -> None:
               f"(issue: <= 60 s on 2 cores):")
         for name in TRANSFER_5MM:
             transfer = ROOT / "cases" / "dem" / f"{name}.yaml"
-            r = chute_run(transfer, tmp / name, n_procs)
-            if r is None:
+            if not run_and_say(transfer, tmp / name, n_procs, done) or name == TRANSFER_5MM[0]:
                 continue
-            done[name] = tmp / name
-            print(f"  {name}: k = {r['k']:g}, {r['wall']:.1f} s wall for chute dem run with its analysis "
-                  f"(engine {r['engine_wall']:.1f} s), {r['cpu']:.1f} s CPU, {r['atoms']} particles at the end; {load()}")
-            if name != TRANSFER_5MM[0]:
-                ref = ROOT / "cases" / "dem" / "results" / TRANSFER_5MM[0]
-                print(f"    {judged(tmp / name, ref, 'every bin', transfer)}")
-                if TRANSFER_5MM[0] in done:
-                    print(f"    against this bench's own k = 1 run: {judged(tmp / name, tmp / TRANSFER_5MM[0], 'every bin', transfer)}")
+            print(f"    {judged(tmp / name, ROOT / 'cases' / 'dem' / 'results' / TRANSFER_5MM[0], 'every bin', transfer)}")
+            if TRANSFER_5MM[0] in done:
+                print(f"    against this bench's own k = 1 run: {judged(tmp / name, tmp / TRANSFER_5MM[0], 'every bin', transfer)}")
 
         print(f"\n  [must show] 28 t/h hood and 35 t/h trajectory at their largest valid k on {n_procs} processes "
               f"(issue: <= 10 min wall each):")
         for name, ref_name, on in FULL_SCALE:
             transfer = ROOT / "cases" / "dem" / f"{name}.yaml"
-            r = chute_run(transfer, tmp / name, n_procs)
-            if r is None:
-                continue
-            done[name] = tmp / name
-            print(f"  {name}: k = {r['k']:g}, {r['duration']:g} s simulated, {r['wall']:.1f} s wall with its analysis "
-                  f"(engine {r['engine_wall']:.1f} s), {r['cpu']:.1f} s CPU, {r['atoms']} parcels at the end; {load()}")
-            print(f"    {judged(tmp / name, ROOT / 'cases' / 'dem' / 'results' / ref_name, on, transfer)}")
+            if run_and_say(transfer, tmp / name, n_procs, done):
+                print(f"    {judged(tmp / name, ROOT / 'cases' / 'dem' / 'results' / ref_name, on, transfer)}")
 
         print("\n  [must show] binary dump reading (>= 1 GB/s) and the reduction's peak memory (a few frames):")
         for label, name in (("smoke run", "smoke"), ("35 t/h trajectory at k = 2", FULL_SCALE[1][0])):
