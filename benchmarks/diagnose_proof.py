@@ -723,6 +723,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         text = markdown(records, args.effects, timing)
     else:
         text = "\n".join(f"#### {name}\n\n" + markdown(recs, args.effects, timing) for name, recs in groups.items())
+        text += "\n#### All operating points pooled\n\n" + markdown(records, args.effects, timing)
     summary["by_case"] = {name: {"false_alarms": false_alarms(recs), "scores": scores(recs)} for name, recs in groups.items()}
     (args.out / "summary.json").write_text(json.dumps(summary, indent=2, default=str) + "\n")
     if args.resolve:
