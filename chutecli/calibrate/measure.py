@@ -34,6 +34,17 @@ fitted by least squares to the flank points of both sides, z against |x|, betwee
 toe, where strays lie, left out); its uncertainty is the fit's standard error.  The
 same function measures a rig's edge points (``chute calibrate --profile``).
 
+**Spread radius** (a top view of the belt at the end).  The radius round the heap's axis
+within which :data:`SPREAD_SHARE` of the fill lies, the single particles that rolled
+away from the heap included (a particle that left the modelled belt lies beyond any
+radius; NaN when more than 1 - :data:`SPREAD_SHARE` of the fill left it).  The heap's
+shape stops changing once rolling is harder than sliding, but a sphere rolling away on
+the belt is stopped by its rolling resistance alone (it decelerates at about
+(5/7) mu_r g, so it runs ∝ 1/mu_r): the strays tell rolling frictions apart where the
+heap's shape no longer does, though their run-out too flattens as 1/mu_r (issue 14).  A
+rig measures it on a photograph from above by counting the pellets outside a circle
+(the fill's count from its mass).
+
 **Discharge time** (hopper).  From the gate's opening until
 :data:`DISCHARGED_SHARE` of the fill has left the hopper (mass above the outlet,
 interpolated between dumps): the last few particles, which a camera sees trickle
@@ -75,10 +86,13 @@ PROFILE_COLUMN_DIAMETERS = 0.5
 FLANK_LOW, FLANK_HIGH = 0.2, 0.8
 #: Fewest flank points for an angle of repose.
 MIN_FLANK_POINTS = 4
+#: Share of the fill inside the spread radius (the outermost tenth: the strays).
+SPREAD_SHARE = 0.9
 
 QUANTITIES = {
-    "slump": ("heap_diameter_m", "heap_height_m", "heap_time_s", "angle_of_repose_deg"),
-    "hopper": ("heap_diameter_m", "heap_height_m", "heap_time_s", "angle_of_repose_deg", "discharge_time_s"),
+    "slump": ("heap_diameter_m", "heap_height_m", "heap_time_s", "angle_of_repose_deg", "spread_radius_m"),
+    "hopper": ("heap_diameter_m", "heap_height_m", "heap_time_s", "angle_of_repose_deg", "spread_radius_m",
+               "discharge_time_s"),
 }
 
 
@@ -253,6 +267,36 @@ def angle_of_repose(x_m: np.ndarray, z_m: np.ndarray, *, low: float = FLANK_LOW,
     return math.degrees(math.atan(b)), math.degrees(sb / (1 + b**2))
 
 
+def spread_radius(rho_m: np.ndarray, mass_kg: np.ndarray, fill_mass_kg: float,
+                  share: float = SPREAD_SHARE) -> float:
+    """Radius [m] round the heap's axis within which ``share`` of the fill lies.
+
+    Parameters
+    ----------
+    rho_m : distance of each particle's centre from the axis [m] (the particles on the belt)
+    mass_kg : each particle's mass [kg]
+    fill_mass_kg : the fill's mass [kg], > 0: particles missing from the arrays (off the
+        modelled belt) count as beyond every radius
+    share : 0 < share <= 1
+
+    Returns
+    -------
+    The distance of the particle at which the mass counted outwards from the axis first
+    reaches ``share`` x the fill; NaN when the arrays hold less than that.
+    """
+    if not 0 < share <= 1:
+        raise ValueError(f"share must lie in (0, 1], got {share!r}")
+    if not fill_mass_kg > 0:
+        raise ValueError(f"fill_mass_kg must be > 0, got {fill_mass_kg!r}")
+    rho = np.asarray(rho_m, dtype=float)
+    m = np.broadcast_to(np.asarray(mass_kg, dtype=float), rho.shape)
+    order = np.argsort(rho)
+    counted = np.cumsum(m[order])
+    # a relative tolerance: the share of a fill of equal particles is a whole count
+    reached = np.flatnonzero(counted >= share * fill_mass_kg * (1 - 1e-9))
+    return float(rho[order][reached[0]]) if reached.size else math.nan
+
+
 def formation_time(times_s: np.ndarray, diameters_m: np.ndarray, heights_m: np.ndarray, start_s: float,
                    tolerance_m: float, final_frames: int = FINAL_FRAMES) -> tuple[float, bool]:
     """Time from ``start_s`` until the heap stops changing [s], and whether it did.
@@ -367,14 +411,17 @@ def measure_run(directory: str | Path) -> BenchMeasurement:
             profiles = [*profiles[-(FINAL_FRAMES - 1):], side_profile(
                 x[at_rest_now], z[at_rest_now], r[at_rest_now], centre_x_m=cxy[0],
                 surface_z_m=manifest.surface_z_m, column_m=PROFILE_COLUMN_DIAMETERS * d)]
+            if math.isnan(fill_mass):
+                fill_mass = float(m.sum())
+            on_belt = np.ones(x.size, dtype=bool) if outlet is None else z < outlet
             row = {"time_s": t, "diameter_m": state.diameter_m, "height_m": state.height_m,
                    "mass_in_heap_kg": state.mass_in_heap_kg, "mass_total_kg": state.mass_total_kg,
-                   "n_particles": state.n_particles}
+                   "n_particles": state.n_particles,
+                   "spread_radius_m": spread_radius(np.hypot(x[on_belt] - cxy[0], y[on_belt] - cxy[1]), m[on_belt],
+                                                    fill_mass)}
             if outlet is not None:
                 inside = (z >= outlet) & (np.hypot(x - cxy[0], y - cxy[1]) <= top_r)
                 row["mass_in_hopper_kg"] = float(m[inside].sum())
-            if math.isnan(fill_mass):
-                fill_mass = float(m.sum())
             rows.append(row)
     if len(rows) < 2:
         raise EngineError(f"{directory}: fewer than two dumps after the start of the test")
@@ -386,12 +433,18 @@ def measure_run(directory: str | Path) -> BenchMeasurement:
         "heap_diameter_m": float(last["diameter_m"].median()),
         "heap_height_m": float(last["height_m"].median()),
         "heap_time_s": tform,
+        "spread_radius_m": float(last["spread_radius_m"].median()),
     }
     angles = [angle_of_repose(p["x_m"].to_numpy(), p["z_m"].to_numpy())[0] for p in profiles]
     q["angle_of_repose_deg"] = float(np.median(angles)) if all(math.isfinite(a) for a in angles) else math.nan
     flags = []
     if not math.isfinite(q["angle_of_repose_deg"]):
         flags.append("no angle of repose: the side profile has too few flank points")
+    if not math.isfinite(q["spread_radius_m"]):
+        flags.append(f"no spread radius: more than {1 - SPREAD_SHARE:.0%} of the fill left the modelled belt")
+    elif np.ptp(last["spread_radius_m"].to_numpy()) > d:
+        flags.append(f"particles still rolling away at the end of the run: spread_radius_m = {q['spread_radius_m']:.3g} m "
+                     "is a lower bound")
     if not at_rest:
         flags.append(f"heap still changing at the end of the run: heap_time_s = {tform:.3g} s is a lower bound")
     if test == "hopper":

@@ -226,9 +226,10 @@ def write_profile_csv(result, path: str | Path, *, command: str = "") -> Path:
 #: Uncertainties written with a simulated "measurement" (``chute bench --measured-out``):
 #: what a rig with a side camera resolves, stated, not measured - a heap's edge to
 #: about one pellet, its top to about half of one, a time to about two video frames at
-#: 25 fps.
+#: 25 fps; the spread radius (a top view, pellets counted outside a circle) to about half
+#: a pellet, as each pellet's centre is placed on the photograph.
 DEFAULT_UNCERTAINTY = {"heap_diameter_m": 0.005, "heap_height_m": 0.0025, "heap_time_s": 0.08, "discharge_time_s": 0.08,
-                       "angle_of_repose_deg": 1.0}
+                       "angle_of_repose_deg": 1.0, "spread_radius_m": 0.0025}
 
 
 def write_measured_csv(result, path: str | Path, *, command: str = "", leave_out: tuple[str, ...] = ()) -> Path:

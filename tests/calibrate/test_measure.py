@@ -17,6 +17,7 @@ from chutecli.calibrate.measure import (
     edge_radius,
     formation_time,
     heap_state,
+    spread_radius,
 )
 
 
@@ -152,3 +153,23 @@ def test_side_profile_of_one_sphere():
     assert list(p["x_m"]) == pytest.approx([-0.0075, -0.0025, 0.0025, 0.0075])
     assert list(p["z_m"]) == pytest.approx([0.01 + np.sqrt(1e-4 - 0.0075**2), 0.01 + np.sqrt(1e-4 - 0.0025**2)] * 1
                                            + [0.01 + np.sqrt(1e-4 - 0.0025**2), 0.01 + np.sqrt(1e-4 - 0.0075**2)])
+
+
+def test_spread_radius_counts_the_fill_outwards_with_lost_particles_beyond():
+    # 100 equal particles at 1, 2, ..., 100 mm: 90 % of the fill lies within 90 mm
+    rho = np.arange(1, 101) * 1e-3
+    assert spread_radius(rho, 0.01, 1.0) == pytest.approx(0.090, abs=1e-15)
+    # the same belt after 5 of a fill of 105 rolled off it: 90 % of 105 = 94.5 particles
+    # are never counted inside 100 mm, so none is left to count at 95 (the arrays hold 100)
+    assert spread_radius(rho, 0.01, 1.05) == pytest.approx(0.095, abs=1e-15)
+    # more than a tenth of the fill lost: no radius holds 90 % of it
+    assert math.isnan(spread_radius(rho, 0.01, 1.2))
+    # a heavy particle near the axis counts for its mass, not as one
+    m = np.full(100, 0.01)
+    m[0] = 0.5
+    # 0.5 + 0.01 (k - 1) >= 0.9 x 1.49 = 1.341 first at k = 86
+    assert spread_radius(rho, m, float(m.sum())) == pytest.approx(0.086, abs=1e-15)
+    with pytest.raises(ValueError):
+        spread_radius(rho, 0.01, 0.0)
+    with pytest.raises(ValueError):
+        spread_radius(rho, 0.01, 1.0, share=0.0)

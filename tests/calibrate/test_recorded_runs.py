@@ -55,6 +55,17 @@ def test_slump_heap_against_the_frames(slump):
     times = np.array([t for t, _ in frames]) - m.motion_start_s
     assert np.min(np.abs(times - slump.quantities["heap_time_s"])) < 1e-9
     assert slump.at_rest and 10 < slump.final["heap_angle_deg"] < 40
+    # independent: a circle of the spread radius holds 90 % of the fill, any smaller one does
+    # not (every frame of the last three: the quantity is their median)
+    for t_f, f in frames[-3:]:
+        rho_f = np.hypot(f["x"], f["y"])
+        r90 = slump.series["spread_radius_m"].to_numpy()[np.argmin(np.abs(slump.series["time_s"].to_numpy() - t_f))]
+        assert f["mass"][rho_f <= r90].sum() >= 0.9 * slump.fill_mass_kg * (1 - 1e-9)
+        assert f["mass"][rho_f < r90 - 1e-12].sum() < 0.9 * slump.fill_mass_kg
+    # a spread radius that moved by more than a particle over the last frames is flagged
+    # (strays still rolling away: a lower bound); this short run's moved by less
+    moved = float(np.ptp(slump.series["spread_radius_m"].to_numpy()[-3:]))
+    assert any("still rolling away" in f for f in slump.flags) == (moved > d)
 
 
 def test_slump_regression(slump):
@@ -124,8 +135,9 @@ def test_not_a_bench_run_is_refused():
 
 
 #: What this version measured on the recorded frames (see the module docstring).
-SLUMP_RECORDED = {"heap_diameter_m": 0.12435398230088487, "heap_height_m": 0.0278573, "heap_time_s": 0.3244636667225171}
+SLUMP_RECORDED = {"heap_diameter_m": 0.12435398230088487, "heap_height_m": 0.0278573, "heap_time_s": 0.3244636667225171,
+                  "spread_radius_m": 0.11408707766771836}  # the spread radius: added with issue 14's second pass
 #: The angle of repose this version measures on them (added with the side profile, issue 14).
 ANGLES = {"slump": 5.866815950231021, "hopper": 13.441903129237184}
 HOPPER_RECORDED = {"heap_diameter_m": 0.15000000000000002, "heap_height_m": 0.0355748, "heap_time_s": 0.8245727361215336,
-                   "discharge_time_s": 0.7832552320996615}
+                   "discharge_time_s": 0.7832552320996615, "spread_radius_m": 0.07304980774601669}
