@@ -76,6 +76,9 @@ _SEED_LO, _SEED_HI = 10_001, 2**31 - 1001
 CONFIDENCE = 0.95
 #: Decimals of the calibrated value written to the case (far below any uncertainty).
 DECIMALS = 3
+#: A stretch of the bracket where the quantities resolve no change smaller than this share
+#: of the bracket's span is called undetermined (issue 14's tolerance: a tenth of the span).
+RESOLUTION_SHARE = 0.1
 
 
 class CalibrationError(ChuteError):
@@ -360,6 +363,7 @@ class QuantityResult:
     change_over_bracket: Optional[float] = None
     determinable: bool = False
     parameter_uncertainty: Optional[float] = None
+    interpolation_uncertainty: float = 0.0  # the straight line's error on a curved response [parameter's unit]
     note: str = ""
     run_spread: float = 0.0  # pooled run-to-run standard deviation of the quantity [its unit]
     spread_dof: int = 0
@@ -381,6 +385,7 @@ class QuantityResult:
             "change_over_bracket": self.change_over_bracket,
             "determinable": self.determinable,
             "parameter_uncertainty": self.parameter_uncertainty,
+            "interpolation_uncertainty": self.interpolation_uncertainty,
             "note": self.note,
             "run_spread": self.run_spread,
             "run_spread_dof": self.spread_dof,
@@ -404,6 +409,33 @@ def consistent_regions(fit: LocalFit, target: float, sigma: float, n: int = 2001
             end = i if flag else i - 1
             out.append(float(0.5 * (grid[start] + grid[end])))
             start = None
+    return out
+
+
+def interpolation_bound(fit: LocalFit, target: float, parameter: float) -> float:
+    """How far the straight line's answer may lie from a curved response's [parameter's unit].
+
+    On a response of one curvature over neighbouring segments, the curve between two
+    simulated points lies between their chord (the straight line ``local`` interpolates)
+    and the neighbouring chords extended over the segment.  The parameter at which those
+    extensions reach ``target`` (kept inside the segment) bounds the answer on that side;
+    the largest distance from the chord's answer ``parameter`` is returned (0 with no
+    neighbouring segment, or outside the bracket, where the estimate is flagged as an
+    extrapolation instead).  A spread radius that falls as 1/mu_r is interpolated from
+    0.0625 and 0.125 about 0.01 too high at 0.1: this is the term that says so.
+    Reconstructed (a bound for convex or concave responses, not from the paper).
+    """
+    lo, hi = fit.bracket
+    if not lo <= parameter <= hi:
+        return 0.0
+    ps, qs = fit.parameters, fit.values
+    i = fit._segment(parameter)
+    a, b = ps[i], ps[i + 1]
+    out = 0.0
+    for j in (i - 1, i + 1):  # the chords (j, j + 1) on either side
+        if 0 <= j and j + 1 < len(ps) and qs[j + 1] != qs[j]:
+            x = ps[j] + (target - qs[j]) * (ps[j + 1] - ps[j]) / (qs[j + 1] - qs[j])
+            out = max(out, abs(min(max(x, a), b) - parameter))
     return out
 
 
@@ -446,6 +478,11 @@ def analyse_quantity(quantity: str, measured: float, uncertainty: float, paramet
                     "measured value on separate stretches of the bracket, about " + ", ".join(f"{c:.3g}" for c in res.ambiguous))
         return res
     res.parameter_uncertainty = res.total_uncertainty / abs(res.sensitivity)
+    if isinstance(res.fit, LocalFit) and res.parameter is not None:
+        # the true answer lies anywhere between the chord's and the bound: its RMS distance
+        # from the chord's answer, for a uniform place in that stretch, is w / sqrt(3)
+        res.interpolation_uncertainty = interpolation_bound(res.fit, measured, res.parameter) / math.sqrt(3)
+        res.parameter_uncertainty = math.hypot(res.parameter_uncertainty, res.interpolation_uncertainty)
     if res.parameter is None:
         res.note = "the fitted response never reaches the measured value"
     elif not res.inside_bracket:
@@ -477,6 +514,27 @@ def resolvable_change(quantities: Sequence[QuantityResult], confidence: float = 
         out.append({"from": a, "to": b, "smallest_resolvable_change": (k / total) if total > 0 else math.inf,
                     "by_quantity": {name: (k / abs(v) if v else math.inf) for name, v in powers.items()},
                     "midpoint": mid})
+    return out
+
+
+def unresolved_stretches(segments: Sequence[dict], span: float, share: float = RESOLUTION_SHARE) -> list[dict]:
+    """The stretches of the bracket the quantities cannot resolve to ``share`` x ``span``.
+
+    Neighbouring segments (from :func:`resolvable_change`) whose smallest resolvable
+    change exceeds that target are merged; each stretch: ``from``, ``to`` and the smallest
+    resolvable change on its best segment (``smallest_resolvable_change``).
+    """
+    target = share * span
+    out: list[dict] = []
+    for seg in segments:
+        r = seg["smallest_resolvable_change"]
+        if not r > target:
+            continue
+        if out and out[-1]["to"] == seg["from"]:
+            out[-1]["to"] = seg["to"]
+            out[-1]["smallest_resolvable_change"] = min(out[-1]["smallest_resolvable_change"], r)
+        else:
+            out.append({"from": seg["from"], "to": seg["to"], "smallest_resolvable_change": r, "target": target})
     return out
 
 
@@ -555,6 +613,7 @@ class CalibrationResult:
     folder: Optional[Path] = None  # where the outputs are written: run folders are stored relative to it
     seeds: list[int] = field(default_factory=list)  # the seed of each replicate index
     identifiability: list[dict] = field(default_factory=list)  # resolvable_change of the final bracket
+    unresolved: list[dict] = field(default_factory=list)  # unresolved_stretches of the final bracket
     refinements: list[dict] = field(default_factory=list)  # each value the adaptive bracket added, and why
 
     def _stored(self, directory: str | Path) -> str:
@@ -591,6 +650,7 @@ class CalibrationResult:
             "identifiability": {
                 "segments": self.identifiability,
                 "smallest_resolvable_change": self.smallest_resolvable_change,
+                "undetermined_stretches": self.unresolved,
                 "meaning": f"the smallest change of {self.parameter} the measured quantities resolve at "
                            f"{100 * CONFIDENCE:g} % on each segment of the bracket (measurement uncertainty and "
                            "run-to-run spread over each quantity's slope, quantities in quadrature)",
@@ -941,6 +1001,26 @@ def _analyse(result: CalibrationResult, kind: FitKind) -> None:
     result.flags = [f for f in result.flags if not f.startswith(_OVERALL_FLAGS)]
     result.overall = result.overall_uncertainty = result.unweighted_mean = result.interval = result.coverage = None
     _combine_overall(result)
+    _flag_unresolved(result)
+
+
+def _flag_unresolved(result: CalibrationResult) -> None:
+    """Say plainly where on the bracket this test cannot determine the parameter
+    (:func:`unresolved_stretches`), and whether the estimate lies there."""
+    if not result.identifiability:
+        result.unresolved = []
+        return
+    span = result.values[-1] - result.values[0]
+    result.unresolved = unresolved_stretches(result.identifiability, span)
+    for st in result.unresolved:
+        where = (f"above {st['from']:g}" if st["to"] == result.values[-1] and st["from"] > result.values[0]
+                 else f"below {st['to']:g}" if st["from"] == result.values[0] and st["to"] < result.values[-1]
+                 else f"between {st['from']:g} and {st['to']:g}")
+        text = (f"{_UNRESOLVED_FLAG} {result.parameter} {where} to ±{st['target']:.3g} (a tenth of the bracket): "
+                f"the measured quantities resolve no change smaller than {st['smallest_resolvable_change']:.3g} there")
+        if result.overall is not None and st["from"] <= result.overall <= st["to"]:
+            text += f"; the estimate {result.overall:g} lies there - read its interval, not its value"
+        result.flags.append(text)
 
 
 def _next_value(result: CalibrationResult, lo: float, hi: float) -> Optional[tuple[float, str]]:
@@ -988,7 +1068,8 @@ def _segment_at(segments: list[dict], at: float) -> dict:
     return next((g for g in segments if g["from"] <= at <= g["to"]), segments[-1])
 
 
-_OVERALL_FLAGS = ("no measured quantity determines", "the combined value")
+_UNRESOLVED_FLAG = "identifiability: this test cannot determine"
+_OVERALL_FLAGS = ("no measured quantity determines", "the combined value", _UNRESOLVED_FLAG)
 
 
 def _combine_overall(result: CalibrationResult) -> None:
@@ -1022,7 +1103,7 @@ def _estimate_covariance(result: CalibrationResult, used: list[QuantityResult]) 
     replicates of every value, (1 + 1/n) as in :func:`analyse_quantity`) over the
     product of their sensitivities."""
     n = len(used)
-    cov = np.diag([(q.uncertainty / q.sensitivity) ** 2 for q in used])
+    cov = np.diag([(q.uncertainty / q.sensitivity) ** 2 + q.interpolation_uncertainty**2 for q in used])
     groups: dict[float, list[BenchMeasurement]] = {}
     for (v, _), m in result.runs.items():
         groups.setdefault(v, []).append(m)

@@ -269,3 +269,35 @@ def test_an_estimate_beyond_the_bracket_belongs_to_its_end_segment():
     segs = [{"from": 0, "to": 0.25}, {"from": 0.25, "to": 0.5}]
     assert _segment_at(segs, 0.53) is segs[1] and _segment_at(segs, -0.1) is segs[0]
     assert _segment_at(segs, 0.1) is segs[0] and _segment_at(segs, 0.3) is segs[1]
+
+
+def test_interpolation_bound_holds_a_convex_response_and_vanishes_on_a_line():
+    """q = 1/p (a spread radius's run-out) sampled at 0.0625, 0.125, 0.25, 0.5: the chord
+    through 0.0625 and 0.125 answers 0.109 for the value at p = 0.1; the bound from the
+    neighbouring chord (0.125-0.25 extended, clipped to the segment) reaches back to 0.0625
+    and so holds the true 0.1.  On a straight response the chords agree: no term."""
+    from chutecli.calibrate.procedure import interpolation_bound
+
+    ps = [0.0625, 0.125, 0.25, 0.5]
+    fit = fit_response(ps, [1 / p for p in ps])
+    p_lin, inside = solve_parameter(fit, 10.0)
+    assert inside and p_lin == pytest.approx(0.0625 + 6 / 8 * 0.0625, rel=1e-12)
+    w = interpolation_bound(fit, 10.0, p_lin)
+    assert w == pytest.approx(p_lin - 0.0625, rel=1e-12)
+    assert p_lin - w <= 0.1 <= p_lin + w
+    line = fit_response(ps, [3 - 2 * p for p in ps])
+    p_line, _ = solve_parameter(line, 2.6)
+    assert interpolation_bound(line, 2.6, p_line) == pytest.approx(0.0, abs=1e-12)
+    assert interpolation_bound(fit, 20.0, 0.03) == 0.0  # beyond the bracket: flagged as extrapolated instead
+
+
+def test_unresolved_stretches_merge_neighbouring_segments_above_a_tenth_of_the_span():
+    from chutecli.calibrate.procedure import unresolved_stretches
+
+    segments = [{"from": a, "to": b, "smallest_resolvable_change": r}
+                for a, b, r in ((0, 0.125, 0.01), (0.125, 0.25, 0.03), (0.25, 0.375, 0.2), (0.375, 0.5, 0.3))]
+    out = unresolved_stretches(segments, span=0.5)
+    assert out == [{"from": 0.25, "to": 0.5, "smallest_resolvable_change": 0.2, "target": 0.05}]
+    assert unresolved_stretches(segments, span=0.5, share=0.01) == [
+        {"from": 0, "to": 0.5, "smallest_resolvable_change": 0.01, "target": 0.005}]
+    assert unresolved_stretches(segments, span=0.5, share=1.0) == []
