@@ -14,6 +14,8 @@ Pass criteria (issue 14): every truth inside its stated 95 % interval, and withi
 ±0.1 × the range span (0.5, so ±0.05) of the truth.
 
     .venv/bin/python benchmarks/calibration_recovery.py [--tests slump,hopper] [--jobs 2] [--out out/recovery]
+        [--again slump:0.4=80000027,81000031]    # the same truth measured again on fresh seeds
+    .venv/bin/python benchmarks/calibration_recovery.py --bench   # only time one calibration per test
 
 writes ``OUT/recovery.json`` (and each calibration's folder); the recorded result is
 ``cases/calibration/results/recovery/recovery.json``.  ``one_calibration`` times one
@@ -35,7 +37,7 @@ sys.path.insert(0, str(ROOT))
 from chutecli.calibrate.bench import run_bench  # noqa: E402
 from chutecli.calibrate.measure import measure_run, write_measurement  # noqa: E402
 from chutecli.calibrate.measured import load_measured, with_profile, write_measured_csv, write_profile_csv  # noqa: E402
-from chutecli.calibrate.procedure import DEFAULT_VALUES, CalibrationError, calibrate  # noqa: E402
+from chutecli.calibrate.procedure import DEFAULT_VALUES, CalibrationError, calibrate, replicate_seed  # noqa: E402
 from chutecli.dem.engine import EngineProfile  # noqa: E402
 from chutecli.spec.loader import load_case  # noqa: E402
 from chutecli.spec.overrides import with_overrides  # noqa: E402
@@ -65,11 +67,16 @@ def make_truth(test: str, truth: float, seed: int, folder: Path, profile: Engine
     return with_profile(load_measured(measured, test), profile_csv)
 
 
-def recover(test: str, out: Path, jobs: int, profile: EngineProfile, truths=TRUTHS) -> list[dict]:
+def recover(test: str, out: Path, jobs: int, profile: EngineProfile, truths=TRUTHS,
+            extra: tuple[tuple[float, int], ...] = ()) -> list[dict]:
+    """Calibrate against each truth (its seed from TRUTH_SEEDS) and the ``extra`` truths
+    (value, seed): further measurements at a known value on fresh seeds."""
     rows = []
     case = load_case(CASES[test])
-    for truth, seed in zip(truths, TRUTH_SEEDS):
-        folder = out / test / f"truth_{truth:g}"
+    planned = [(truth, seed, f"truth_{truth:g}") for truth, seed in zip(truths, TRUTH_SEEDS)]
+    planned += [(truth, seed, f"truth_{truth:g}_seed{seed}") for truth, seed in extra]
+    for truth, seed, name in planned:
+        folder = out / test / name
         measured = make_truth(test, truth, seed, folder, profile)
         t0 = time.monotonic()
         try:
@@ -97,17 +104,27 @@ def recover(test: str, out: Path, jobs: int, profile: EngineProfile, truths=TRUT
     return rows
 
 
-def one_calibration(test: str, jobs: int = 2, truth: float = TRUTHS[1]) -> float:
-    """Wall time [s] of one default calibration on ``jobs`` processes, no cache (make bench)."""
+def one_calibration(test: str, jobs: int = 2, truth: float = TRUTHS[1]) -> dict:
+    """One default calibration on ``jobs`` processes, no cache (make bench): its wall time
+    [s], the CPU time of its engine runs and of chute itself [s], the runs it made and the
+    load average over it (on a shared machine the wall time measures the load too)."""
+    import os
+    import resource
     import tempfile
+
+    def cpu() -> tuple[float, float]:
+        own, kids = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+        return own.ru_utime + own.ru_stime, kids.ru_utime + kids.ru_stime
 
     profile = EngineProfile.find(None, n_procs=1)
     with tempfile.TemporaryDirectory() as tmp:
         measured = make_truth(test, truth, TRUTH_SEEDS[1], Path(tmp) / "truth", profile)
-        t0 = time.monotonic()
-        calibrate(load_case(CASES[test]), test, measured, Path(tmp) / "cal", profile, parameter=PARAMETER,
-                  jobs=jobs, seeds=3, refine=2)
-        return time.monotonic() - t0
+        (own0, kids0), load0, t0 = cpu(), os.getloadavg()[0], time.monotonic()
+        res = calibrate(load_case(CASES[test]), test, measured, Path(tmp) / "cal", profile, parameter=PARAMETER,
+                        jobs=jobs, seeds=3, refine=2)
+        wall, (own1, kids1), load1 = time.monotonic() - t0, cpu(), os.getloadavg()[0]
+    return {"wall_s": wall, "engine_cpu_s": kids1 - kids0, "chute_cpu_s": own1 - own0,
+            "runs": len(res.runs) + (res.confirm is not None), "load_before": load0, "load_after": load1}
 
 
 def main(argv=None) -> int:
@@ -116,12 +133,40 @@ def main(argv=None) -> int:
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--out", type=Path, default=ROOT / "out" / "recovery")
     ap.add_argument("--record", action="store_true", help=f"copy recovery.json into {RECORDED}")
+    ap.add_argument("--again", action="append", default=[], metavar="TEST:VALUE=SEED[,SEED...]",
+                    help="also calibrate against TEST's truth VALUE measured with these fresh seeds (repeatable), "
+                         "e.g. slump:0.4=80000027,81000031")
+    ap.add_argument("--bench", action="store_true",
+                    help="only time one default calibration of each test, no cache (what make bench prints)")
     args = ap.parse_args(argv)
+    if args.bench:
+        import os
+
+        for test in args.tests.split(","):
+            t = one_calibration(test, jobs=args.jobs)
+            print(f"{test}: {t['wall_s']:.1f} s wall on {os.cpu_count()} cores (--jobs {args.jobs}), {t['runs']} runs, "
+                  f"{t['engine_cpu_s']:.0f} s CPU in LIGGGHTS + {t['chute_cpu_s']:.0f} s in chute, "
+                  f"load {t['load_before']:.1f} -> {t['load_after']:.1f}", flush=True)
+        return 0
+    extra: dict[str, list[tuple[float, int]]] = {}
+    for text in args.again:
+        test, _, rest = text.partition(":")
+        value, _, seeds = rest.partition("=")
+        try:
+            extra.setdefault(test, []).extend((float(value), int(s)) for s in seeds.split(","))
+        except ValueError:
+            ap.error(f"--again: expected TEST:VALUE=SEED[,SEED...], got {text!r}")
+        if test not in CASES:
+            ap.error(f"--again: unknown test in {text!r}")
+        # fresh: no truth's and none of the calibration's own (3 replicates, dem.seed + i x stride)
+        used = set(TRUTH_SEEDS) | {replicate_seed(load_case(CASES[test]).dem.seed, i) for i in range(3)}
+        if any(s in used for _, s in extra[test]):
+            ap.error(f"--again: {text!r} names a seed already used")
     profile = EngineProfile.find(None, n_procs=1)
     args.out.mkdir(parents=True, exist_ok=True)
     rows = []
     for test in args.tests.split(","):
-        rows += recover(test, args.out, args.jobs, profile)
+        rows += recover(test, args.out, args.jobs, profile, extra=tuple(extra.get(test, ())))
         summary = {"parameter": PARAMETER, "span": SPAN, "tolerance": TOLERANCE, "truths": TRUTHS,
                    "command": "benchmarks/calibration_recovery.py " + " ".join(argv or sys.argv[1:]),
                    "results": rows,

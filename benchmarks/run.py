@@ -115,7 +115,10 @@ def main() -> None:
     from benchmarks.calibration_recovery import one_calibration
 
     for test in ("slump", "hopper"):
-        print(f"  {test:6s} {one_calibration(test, jobs=2):8.1f} s wall (cases/calibration/recovery_{test}.yaml)")
+        t = one_calibration(test, jobs=2)
+        print(f"  {test:6s} {t['wall_s']:8.1f} s wall on {os.cpu_count()} cores, {t['runs']} runs, "
+              f"{t['engine_cpu_s']:.0f} s CPU in LIGGGHTS + {t['chute_cpu_s']:.0f} s in chute, "
+              f"load {t['load_before']:.1f} -> {t['load_after']:.1f} (cases/calibration/recovery_{test}.yaml)")
 
 
 if __name__ == "__main__":
