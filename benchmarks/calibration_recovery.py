@@ -94,6 +94,7 @@ def recover(test: str, out: Path, jobs: int, profile: EngineProfile, truths=TRUT
             "used": [q.quantity for q in res.quantities if q.determinable and q.parameter is not None],
             "not_determining": {q.quantity: q.note for q in res.quantities if not q.determinable},
             "smallest_resolvable_change": res.smallest_resolvable_change,
+            "undetermined_stretches": res.unresolved,
             "identifiability": res.identifiability,
             "confirm_average_error_pct": res.average_error_pct,
             "runs": len(res.runs) + (res.confirm is not None), "wall_time_s": time.monotonic() - t0,

@@ -521,8 +521,9 @@ def unresolved_stretches(segments: Sequence[dict], span: float, share: float = R
     """The stretches of the bracket the quantities cannot resolve to ``share`` x ``span``.
 
     Neighbouring segments (from :func:`resolvable_change`) whose smallest resolvable
-    change exceeds that target are merged; each stretch: ``from``, ``to`` and the smallest
-    resolvable change on its best segment (``smallest_resolvable_change``).
+    change exceeds that target are merged; each stretch: ``from``, ``to``, the smallest
+    resolvable change on its best segment (``smallest_resolvable_change``) and on each of
+    its segments (``segments``: from, to, change).
     """
     target = share * span
     out: list[dict] = []
@@ -530,11 +531,14 @@ def unresolved_stretches(segments: Sequence[dict], span: float, share: float = R
         r = seg["smallest_resolvable_change"]
         if not r > target:
             continue
+        part = [seg["from"], seg["to"], r]
         if out and out[-1]["to"] == seg["from"]:
             out[-1]["to"] = seg["to"]
             out[-1]["smallest_resolvable_change"] = min(out[-1]["smallest_resolvable_change"], r)
+            out[-1]["segments"].append(part)
         else:
-            out.append({"from": seg["from"], "to": seg["to"], "smallest_resolvable_change": r, "target": target})
+            out.append({"from": seg["from"], "to": seg["to"], "smallest_resolvable_change": r, "target": target,
+                        "segments": [part]})
     return out
 
 
@@ -1016,8 +1020,9 @@ def _flag_unresolved(result: CalibrationResult) -> None:
         where = (f"above {st['from']:g}" if st["to"] == result.values[-1] and st["from"] > result.values[0]
                  else f"below {st['to']:g}" if st["from"] == result.values[0] and st["to"] < result.values[-1]
                  else f"between {st['from']:g} and {st['to']:g}")
+        parts = ", ".join(f"{r:.3g} on {a:g}-{b:g}" for a, b, r in st["segments"])
         text = (f"{_UNRESOLVED_FLAG} {result.parameter} {where} to ±{st['target']:.3g} (a tenth of the bracket): "
-                f"the measured quantities resolve no change smaller than {st['smallest_resolvable_change']:.3g} there")
+                f"the smallest change the measured quantities resolve there is {parts}")
         if result.overall is not None and st["from"] <= result.overall <= st["to"]:
             text += f"; the estimate {result.overall:g} lies there - read its interval, not its value"
         result.flags.append(text)

@@ -297,7 +297,9 @@ def test_unresolved_stretches_merge_neighbouring_segments_above_a_tenth_of_the_s
     segments = [{"from": a, "to": b, "smallest_resolvable_change": r}
                 for a, b, r in ((0, 0.125, 0.01), (0.125, 0.25, 0.03), (0.25, 0.375, 0.2), (0.375, 0.5, 0.3))]
     out = unresolved_stretches(segments, span=0.5)
-    assert out == [{"from": 0.25, "to": 0.5, "smallest_resolvable_change": 0.2, "target": 0.05}]
-    assert unresolved_stretches(segments, span=0.5, share=0.01) == [
-        {"from": 0, "to": 0.5, "smallest_resolvable_change": 0.01, "target": 0.005}]
+    assert out == [{"from": 0.25, "to": 0.5, "smallest_resolvable_change": 0.2, "target": 0.05,
+                    "segments": [[0.25, 0.375, 0.2], [0.375, 0.5, 0.3]]}]
+    everywhere = unresolved_stretches(segments, span=0.5, share=0.01)
+    assert len(everywhere) == 1 and (everywhere[0]["from"], everywhere[0]["to"]) == (0, 0.5)
+    assert everywhere[0]["smallest_resolvable_change"] == 0.01 and len(everywhere[0]["segments"]) == 4
     assert unresolved_stretches(segments, span=0.5, share=1.0) == []
