@@ -439,6 +439,23 @@ def interpolation_bound(fit: LocalFit, target: float, parameter: float) -> float
     return out
 
 
+def consistent_stretch(fit: LocalFit, target: float, sigma: float, at: float, n: int = 2001) -> tuple[float, float]:
+    """The stretch of the bracket round ``at`` where the response lies within ``sigma`` of
+    ``target`` [parameter's unit] (``at``, ``at`` when it is not in one)."""
+    grid = np.union1d(np.linspace(*fit.bracket, n), [at])
+    near = np.abs(fit(grid) - target) <= sigma * (1 + 1e-12)
+    i = int(np.searchsorted(grid, at))
+    if not near[i]:
+        return at, at
+    lo = i
+    while lo > 0 and near[lo - 1]:
+        lo -= 1
+    hi = i
+    while hi < grid.size - 1 and near[hi + 1]:
+        hi += 1
+    return float(grid[lo]), float(grid[hi])
+
+
 def analyse_quantity(quantity: str, measured: float, uncertainty: float, parameters: Sequence[float],
                      simulated: Sequence[float], kind: FitKind = "auto") -> QuantityResult:
     """Fit, solve and judge one quantity (see the module docstring).
@@ -462,10 +479,15 @@ def analyse_quantity(quantity: str, measured: float, uncertainty: float, paramet
     at = res.parameter if res.parameter is not None else 0.5 * (lo + hi)
     res.sensitivity = res.fit.slope(min(max(at, lo), hi))
     res.total_uncertainty = math.sqrt(uncertainty**2 + spread**2 * (1 + 1 / max(1, res.n_runs)))
+    crossings: list[float] = []
     if isinstance(res.fit, LocalFit):
         res.ambiguous = consistent_regions(res.fit, measured, res.total_uncertainty)
+        crossings = res.fit.crossings(measured)
         if len(res.ambiguous) < 2:
-            res.ambiguous = []
+            # one stretch within the noise, but the response reaches the measured value at
+            # several places in it (a diameter rising from no heap, then falling slowly):
+            # the steep crossing would claim a precision the plateau beside it denies
+            res.ambiguous = crossings if len(crossings) > 1 else []
     res.determinable = res.change_over_bracket >= res.total_uncertainty and res.sensitivity != 0
     if not res.determinable:
         what = "its measurement uncertainty" if spread == 0 else "its measurement uncertainty and run-to-run spread"
@@ -475,9 +497,15 @@ def analyse_quantity(quantity: str, measured: float, uncertainty: float, paramet
     if res.ambiguous:
         res.determinable = False
         res.note = ("this test cannot determine it uniquely: the response comes within the uncertainty of the "
-                    "measured value on separate stretches of the bracket, about " + ", ".join(f"{c:.3g}" for c in res.ambiguous))
+                    "measured value on separate stretches of the bracket, or reaches it more than once, about "
+                    + ", ".join(f"{c:.3g}" for c in res.ambiguous))
         return res
     res.parameter_uncertainty = res.total_uncertainty / abs(res.sensitivity)
+    if isinstance(res.fit, LocalFit) and res.inside_bracket:
+        # the parameters the measurement allows within its σ: for a straight response
+        # exactly p ± σ/|slope|; where the response flattens beside the crossing, wider
+        lo_c, hi_c = consistent_stretch(res.fit, measured, res.total_uncertainty, res.parameter)
+        res.parameter_uncertainty = max(res.parameter_uncertainty, 0.5 * (hi_c - lo_c))
     if isinstance(res.fit, LocalFit) and res.parameter is not None:
         # the true answer lies anywhere between the chord's and the bound: its RMS distance
         # from the chord's answer, for a uniform place in that stretch, is w / sqrt(3)

@@ -303,3 +303,34 @@ def test_unresolved_stretches_merge_neighbouring_segments_above_a_tenth_of_the_s
     assert len(everywhere) == 1 and (everywhere[0]["from"], everywhere[0]["to"]) == (0, 0.5)
     assert everywhere[0]["smallest_resolvable_change"] == 0.01 and len(everywhere[0]["segments"]) == 4
     assert unresolved_stretches(segments, span=0.5, share=1.0) == []
+
+
+def test_a_response_reaching_the_measurement_twice_within_one_noisy_stretch_is_ambiguous():
+    """A slump's diameter: 0 without a heap, then 217 mm, falling slowly to 205 mm.  A
+    measured 210 mm is reached on the steep rise (0.121) and again at 0.41; within the
+    noise the whole of 0.12-0.5 agrees, so the steep crossing's tiny uncertainty would be
+    a false precision: the quantity determines nothing uniquely."""
+    from chutecli.calibrate.procedure import analyse_quantity
+
+    ps = [0.0, 0.125, 0.25, 0.375, 0.5]
+    res = analyse_quantity("heap_diameter_m", 0.21, 0.005, ps, [0.0, 0.2168, 0.2144, 0.2119, 0.2055])
+    assert not res.determinable and "uniquely" in res.note and len(res.ambiguous) == 2
+
+
+def test_parameter_uncertainty_covers_the_stretch_the_measurement_allows():
+    """On a straight response the stretch within σ is p ± σ/|slope| (the uncertainty stays
+    that); where the response flattens beside the crossing the stretch is wider, and so is
+    the uncertainty."""
+    from chutecli.calibrate.procedure import analyse_quantity, consistent_stretch
+
+    ps = [0.0, 0.25, 0.5]
+    straight = analyse_quantity("heap_height_m", 0.02, 0.001, ps, [0.01, 0.02, 0.03])
+    assert straight.parameter == pytest.approx(0.25) and straight.parameter_uncertainty == pytest.approx(0.025, rel=1e-3)
+    # steep to 0.25 (slope 0.12: σ/|slope| = 0.008), then flat within σ of 0.0295 to 0.5
+    flat = analyse_quantity("heap_height_m", 0.0295, 0.001, ps, [0.0, 0.030, 0.0305])
+    assert flat.parameter == pytest.approx(0.0295 / 0.12, rel=1e-9)
+    lo, hi = consistent_stretch(flat.fit, 0.0295, 0.001, flat.parameter)
+    assert hi == pytest.approx(0.5) and lo == pytest.approx(0.0285 / 0.12, abs=1e-3)
+    # the stretch's half-width replaces σ/|slope|; the straight line's own error comes on top
+    assert flat.parameter_uncertainty == pytest.approx(math.hypot(0.5 * (hi - lo), flat.interpolation_uncertainty), rel=1e-9)
+    assert flat.parameter_uncertainty > 10 * 0.001 / 0.12
