@@ -242,7 +242,7 @@ def write_measured_csv(result, path: str | Path, *, command: str = "", leave_out
     lines = [
         "# SIMULATED quantities, not a rig measurement: written by chute bench from the DEM run in",
         f"# {result.directory}" + (f" ({command})" if command else ""),
-        "# uncertainties: chute's stated resolution of a side-camera measurement (not measured)",
+        "# uncertainties: chute's stated resolution of a side- and top-camera measurement (not measured)",
         "quantity,value,uncertainty",
     ]
     for q, v in result.quantities.items():
