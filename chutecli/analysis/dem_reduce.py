@@ -65,6 +65,8 @@ MIN_FRAMES_FOR_STEADY_WINDOW = 4
 LEVEL_BELOW_PULLEY_M = 0.3
 #: A steady flow further than this share from the feed rate is flagged.
 FEED_MISMATCH_SHARE = 0.1
+#: A section whose flow over the run's last quarter stays below this share of the feed has material held upstream.
+HELD_UPSTREAM_FLOW_SHARE = 0.2
 #: A given-window series whose first frame is later than this many dump intervals did not start with the run.
 LATE_START_DUMP_INTERVALS = 1.5
 #: The liner zone reaches this far past the arc's ends [deg] (half a 5 deg bin).
@@ -185,6 +187,14 @@ def steady_window(times: np.ndarray, flow: np.ndarray, smoothing_s: float = SMOO
     if start_i >= times.size - half - 1:
         raise ValueError("the flow never levels off")
     return float(times[start_i]), float(times[-1]), plateau
+
+
+def late_flow_kgs(times: np.ndarray, flow: np.ndarray, tail_share: float = 0.25) -> float:
+    """Mean mass flow [kg/s] over the last ``tail_share`` of a series' duration (nan for an empty series)."""
+    if times.size == 0:
+        return math.nan
+    late = times >= times[-1] - tail_share * (times[-1] - times[0])
+    return float(np.mean(flow[late]))
 
 
 def _zone_layer(frame: DumpFrame, arc: dict, kind: str, layer_m: float):
@@ -517,14 +527,31 @@ def _found_window(run: _RunFrame, series: _FlowSeries, warnings: list[str]) -> _
             start, t1, plateaus[name] = steady_window(series.times_s, series.flows_kgs[name])
         except ValueError as exc:
             where = f"the {name}" if name != "level" else f"z = {run.level_z_m:.2f} m"
-            raise EngineError(f"{run.directory}: the stream never reaches a steady flow through {where} ({exc}); "
-                              "run longer (dem.duration_s) or check the geometry") from None
+            raise EngineError(_unsteady_message(run, series, name, where, exc)) from None
         t0 = max(t0, start)
     flow_zone = run.sections[0]
     plateau, feed = plateaus[flow_zone], run.manifest.mass_flow_kgs
     if feed and abs(plateau - feed) > FEED_MISMATCH_SHARE * feed:
         warnings.append(f"steady flow through the {flow_zone} is {plateau:.3f} kg/s against a feed of {feed:.3f} kg/s")
     return _Window(t0, t1, series.flows_kgs[flow_zone])
+
+
+def _unsteady_message(run: _RunFrame, series: _FlowSeries, name: str, where: str, exc: ValueError) -> str:
+    """Why no steady window was found; a section starved while the feed goes on is said to be held upstream
+    (a chute blocking on a cohesive material or a stall), with the command that maps where it stays."""
+    feed = run.manifest.mass_flow_kgs
+    late = {section: late_flow_kgs(series.times_s, series.flows_kgs[section]) for section in run.sections}
+    starved = min(late, key=late.get)  # where it is held may be downstream of the first unsteady section
+    if feed and late[starved] < HELD_UPSTREAM_FLOW_SHARE * feed:
+        start = max(float(series.times_s[0]), float(series.times_s[-1]) - 0.2)
+        at = f"the {starved}" if starved != "level" else f"z = {run.level_z_m:.2f} m"
+        return (f"{run.directory}: the flow through {at} falls to {late[starved]:.3f} kg/s over the run's last quarter "
+                f"against a feed of {feed:.3f} kg/s, with {series.last_mass_kg:.2f} kg in the domain at the end: "
+                "material is held upstream (a blocking transfer: cohesion, a stall); map where it stays with "
+                f"`chute dem analyse {run.directory} --steady-from {start:.2f}` (summary.json, liners.contacts: "
+                "the liner area with long residence and a slow layer)")
+    return (f"{run.directory}: the stream never reaches a steady flow through {where} ({exc}); "
+            "run longer (dem.duration_s) or check the geometry")
 
 
 def _given_window(run: _RunFrame, series: _FlowSeries, steady_from_s: float, warnings: list[str]) -> _Window:
