@@ -58,13 +58,15 @@ chute_flow:
   k_v: 0.4                          # section 5.2: estimate used by the paper
 design:
   hood: {liner: polystone, width_m: 0.3, radius_min_m: 0.2, radius_max_m: 1.5}   # theta_end 0: leaves vertical
-  spoon: {liner: polystone, width_m: 0.3, radius_min_m: 0.2, radius_max_m: 1.5}
+  spoon: {liner: polystone, width_m: 0.3, radius_min_m: 0.2, radius_max_m: 1.5,
+          converging_exit_width_m: 0.2}   # the rig's Figure 13 taper: the stream lands inside the 0.3 m belt
   space: {x_min_m: -0.6, x_max_m: 1.8, z_min_m: -1.3, z_max_m: 0.4}   # not stated: the rig's frame, about
   envelope:
     belt_speeds_mps: [3.0]
     feed_rates_tph: [5]
     receiving_follows_feed: false   # the receiving belt runs at receiving_conveyor.belt_speed_mps throughout
-  search: {generations: 10, population: 6, pareto_points: 2}
+  rules: {min_clearance_m: 0.03}    # three of the run's 10 mm spheres: they ride the belt proud of the pellets' burden
+  search: {generations: 25, population: 8, pareto_points: 2}
 dem:                                # a smoke run: coarse, short, not a result (as cases/smoke_hood.yaml)
   particle_diameter_m: 0.010
   feed_length_m: 0.3

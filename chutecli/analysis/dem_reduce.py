@@ -248,14 +248,32 @@ def _arc_flows(a: DumpFrame, b: DumpFrame, zones_a: dict, zones_b: dict, arcs: d
         if name == "level":
             crossed = (a["z"][ia] > z_level) & (b["z"][ib] <= z_level)
         else:
-            arc = arcs[name]
-            mid = 0.5 * (arc["theta_start_deg"] + arc["theta_end_deg"])
-            ta, _, ina, _ = zones_a[name]
-            tb, _, inb, _ = zones_b[name]
-            sign = 1.0 if name == "hood" else -1.0  # the hood runs towards decreasing θ
-            crossed = (sign * ta[ia] > sign * mid) & (sign * tb[ib] <= sign * mid) & ina[ia] & inb[ib]
+            crossed = section_crossed(arcs[name], name, zones_a[name], zones_b[name], a["y"][ia], b["y"][ib], ia, ib)
         out[name] = float(np.sum(b["mass"][ib][crossed]))
     return out
+
+
+def section_crossed(arc: dict, kind: str, zone_a: tuple, zone_b: tuple, y_a: np.ndarray, y_b: np.ndarray,
+                    ia: np.ndarray, ib: np.ndarray) -> np.ndarray:
+    """Which particles (paired ``ia`` in frame a, ``ib`` in frame b) crossed the arc's middle radius.
+
+    The section is the radius at the arc's middle angle, from the centre to the liner, across the
+    liner's width.  A particle crosses it when its angle passes the middle angle between the frames
+    (by less than 90 deg: no wrap-around) at a radius and a y, interpolated at the crossing, inside
+    the liner.  The positions in the frames themselves may lie anywhere: a fast stream on a short arc
+    moves further between dumps than half the arc (the designed 0.2 m hood of the design smoke run,
+    5 m/s and 0.02 s between dumps: 0.1 m of its 0.12 m of arc), and asking both frames to be inside
+    the arc's zone then missed 83 % of the flow (docs/design.md).
+    """
+    mid = 0.5 * (arc["theta_start_deg"] + arc["theta_end_deg"])
+    ta, rad_a = zone_a[0][ia], zone_a[3][ia]
+    tb, rad_b = zone_b[0][ib], zone_b[3][ib]
+    sign = 1.0 if kind == "hood" else -1.0  # the hood runs towards decreasing θ
+    passing = (sign * ta > sign * mid) & (sign * tb <= sign * mid) & (np.abs(ta - tb) < 90.0)
+    share = np.divide(ta - mid, ta - tb, out=np.zeros_like(ta), where=passing & (ta != tb))
+    r_at = rad_a + share * (rad_b - rad_a)
+    y_at = y_a + share * (y_b - y_a)
+    return passing & (r_at <= arc["radius_m"]) & (np.abs(y_at) <= arc["width_m"] / 2)
 
 
 @dataclass

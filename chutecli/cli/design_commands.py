@@ -60,9 +60,10 @@ def design(case: Path, out: Path, verify_dem: bool, n_procs: int, liggghts: str 
     problem = infeasible_message(result)
     with output_folder(out, overwrite=overwrite) as folder:
         write_design_outputs(result, folder, seconds)
-        verified = None
+        verified = revised = None
         if profile is not None and problem is None:
             verified = _verify(result, folder, profile)
+            revised = _revise_once(loaded, result, verified, folder, profile)
     e = result.chosen
     click.echo(f"{loaded.name}: {len(e.points)} operating points, {result.evaluations} designs evaluated "
                f"in {seconds:.1f} s")
@@ -74,7 +75,7 @@ def design(case: Path, out: Path, verify_dem: bool, n_procs: int, liggghts: str 
     click.echo(f"  spoon: centre ({s.centre_m[0]:g}, {s.centre_m[1]:g}) m, R {s.radius_m:g} m, "
                f"{s.theta_start_deg:g} -> {s.theta_end_deg:g} deg")
     for rule, (r, p) in e.worst().items():
-        click.echo(f"  {rule}: {'ok' if r.ok else 'BROKEN'} - worst {r.value:.3g} (limit {r.limit:.3g}) {where(rule, p)}")
+        click.echo(f"  {rule}: {'ok' if r.ok else 'BROKEN'} - worst {r.value:.3g} (limit {r.limit:.3g}) {where(rule, p, r.note)}")
     if verified is not None:
         for row in verified.to_dict("records"):
             click.echo(f"  DEM at {row['belt_speed_mps']:g} m/s, {row['feed_rate_tph']:g} t/h (k = {row['coarse_graining']:g}): "
@@ -83,6 +84,8 @@ def design(case: Path, out: Path, verify_dem: bool, n_procs: int, liggghts: str 
                        f"{'ok' if row['dem_exit_vs_belt_speed_ok'] else 'BROKEN'}, "
                        f"{'no stall' if row['dem_no_stall'] else 'STALL'}, "
                        f"{100 * row['spilled_share']:.1f} % of the mass spilled")
+    if revised is not None:
+        click.echo(f"  {revised}")
     if problem is not None:
         raise DesignInfeasible(f"{problem}; the best compromise is in {out}"
                                + ("; --verify-dem not run" if profile is not None else ""))
@@ -113,3 +116,31 @@ def _verify(result, folder: Path, profile):
     table = verify_with_dem(result, folder, run, read_dem_results, say=lambda s: click.echo(s, err=True))
     write_csv(folder / "dem_checks.csv", table)
     return table
+
+
+def _revise_once(brief, result, table, folder: Path, profile):
+    """Where DEM's spoon exit speed differs from Roberts' beyond DEM's interval: Roberts refitted at those
+    corners, the design searched again (OUT/revised/) and run in DEM once more; never a second revision."""
+    import json
+
+    from chutecli.design.outputs import write_design_outputs
+    from chutecli.design.search import design_transfer, infeasible_message
+    from chutecli.design.verify import revised_brief, revision
+    from chutecli.io import write_text
+
+    rev = revision(result.case, table)
+    if rev is None:
+        return "DEM agrees with Roberts at every corner within its interval: design not revised"
+    click.echo(rev.describe(), err=True)
+    start = time.perf_counter()
+    again = design_transfer(revised_brief(brief, rev), say=lambda s: click.echo(s, err=True))
+    write_design_outputs(again, folder / "revised", time.perf_counter() - start)
+    write_text(folder / "revised" / "revision.json", json.dumps(rev.__dict__, indent=1) + "\n")
+    problem = infeasible_message(again)
+    if problem is not None:
+        return f"{rev.describe()}; no revised design keeps every rule: {problem}"
+    rechecked = _verify(again, folder / "revised", profile)
+    ok = rechecked[["dem_exit_vs_belt_speed_ok", "dem_no_stall", "dem_contained"]].all(axis=None)
+    return (f"{rev.describe()}; the revised design (OUT/revised) in DEM: "
+            f"{'every DEM check kept' if ok else 'DEM checks still broken'} (OUT/revised/dem_checks.csv)")
+

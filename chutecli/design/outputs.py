@@ -61,12 +61,12 @@ def _drop_entries(text: str) -> str:
                      if not re.match(r"^\s+(hood_entry|spoon_entry):", line)) + "\n"
 
 
-def _worst_text(e: Evaluation, rule: str) -> str:
+def _worst_text(e: Evaluation, rule: str, unit: str = "") -> str:
     w = e.worst().get(rule)
     if w is None:
         return "not read"
     r, p = w
-    return f"worst {r.value:.3g} against {r.limit:.3g} {where(rule, p)}"
+    return f"worst {r.value:.3g}{unit} against {r.limit:.3g}{unit} {where(rule, p, r.note)}"
 
 
 def _fmt(v: float) -> str:
@@ -106,8 +106,11 @@ def designed_case_text(result: DesignResult) -> str:
             f"  radius_m: {_fmt(h.radius_m)}                  # searched in [{dh.radius_min_m:g}, {dh.radius_max_m:g}]; "
             f"hood_contact (v^2 >= g R sin theta): {_worst_text(e, 'hood_contact')}\n"
             f"  theta_start_deg: {_fmt(h.theta_start_deg)}          # up to 10 deg above the envelope's highest impact, not behind a stream's entry; "
-            f"clears_burden: {_worst_text(e, 'clears_burden')} m\n"
-            f"  theta_end_deg: {_fmt(h.theta_end_deg)}              # design.hood.theta_end_deg\n"
+            f"clears_burden: {_worst_text(e, 'clears_burden', ' m')}\n"
+            f"  theta_end_deg: {_fmt(h.theta_end_deg)}              # "
+            + (f"searched with the spoon in [{dh.theta_end_deg:g}, {dh.theta_end_max_deg:g}] (design.hood.theta_end_*)"
+               if dh.theta_end_max_deg is not None else "design.hood.theta_end_deg")
+            + f"; surfaces_clear: {_worst_text(e, 'surfaces_clear', ' m')}\n"
             f"  width_m: {_fmt(h.width_m)}                    # design.hood.width_m; hood_thin_stream: "
             f"{_worst_text(e, 'hood_thin_stream')}\n"
             f"  liner: {h.liner}                   # design.hood.liner\n")
@@ -120,7 +123,8 @@ def designed_case_text(result: DesignResult) -> str:
         f"(spoon_impact_angle <= {rules.max_impact_angle_deg:g}: {_worst_text(e, 'spoon_impact_angle')}; spoon_bounce: "
         f"{_worst_text(e, 'spoon_bounce')})\n"
         f"  radius_m: {_fmt(s.radius_m)}                  # searched in [{ds.radius_min_m:g}, {ds.radius_max_m:g}]\n"
-        f"  theta_start_deg: {_fmt(s.theta_start_deg)}          # up to 10 deg before the envelope's lowest impact, not behind a stream's entry\n"
+        f"  theta_start_deg: {_fmt(s.theta_start_deg)}          # up to 10 deg before the envelope's lowest impact, not behind a stream's entry; "
+        f"surfaces_clear: {_worst_text(e, 'surfaces_clear', ' m')}\n"
         f"  theta_end_deg: {_fmt(s.theta_end_deg)}            # exit_vs_belt_speed within +-{100 * rules.belt_speed_band:g} %: "
         f"{_worst_text(e, 'exit_vs_belt_speed')}; landing_angle: {_worst_text(e, 'landing_angle')}\n"
         f"  width_m: {_fmt(s.width_m)}                    # design.spoon.width_m; spoon_thin_stream: "
@@ -149,12 +153,11 @@ def checks_table(result: DesignResult) -> pd.DataFrame:
             for r in readings:
                 rows.append({**base, "rule": r.rule, "value": r.value, "limit": r.limit, "margin": r.margin,
                              "ok": r.ok, "note": ""})
-        for whole in (e.space, e.clearance):
-            if whole is not None and math.isfinite(whole.value):
-                rows.append({"geometry": geometry, "belt_speed_mps": math.nan, "feed_rate_tph": math.nan,
-                             "receiving_speed_mps": math.nan, "rule": whole.rule, "value": whole.value,
-                             "limit": whole.limit, "margin": whole.margin, "ok": whole.ok,
-                             "note": "all operating points"})
+        for whole in e.geometry:
+            rows.append({"geometry": geometry, "belt_speed_mps": math.nan, "feed_rate_tph": math.nan,
+                         "receiving_speed_mps": math.nan, "rule": whole.rule, "value": whole.value,
+                         "limit": whole.limit, "margin": whole.margin, "ok": whole.ok,
+                         "note": "all operating points" + (f"; {whole.note}" if whole.note else "")})
     return pd.DataFrame(rows)
 
 
@@ -168,7 +171,7 @@ def side_by_side(result: DesignResult) -> pd.DataFrame:
             rows.setdefault(rule, {"rule": rule, "limit": r.limit})
             rows[rule][f"{geometry}_worst"] = r.value
             rows[rule][f"{geometry}_ok"] = r.ok
-            rows[rule][f"{geometry}_at"] = where(rule, p)
+            rows[rule][f"{geometry}_at"] = where(rule, p, r.note)
         if any(e.failures):
             rows.setdefault("stream_path", {"rule": "stream_path", "limit": math.nan})
             rows["stream_path"][f"{geometry}_ok"] = False

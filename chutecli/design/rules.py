@@ -29,6 +29,7 @@ class Reading:
     value: float
     limit: float
     margin: float  # >= 0 kept; < 0 broken, in units of the rule's scale
+    note: str = ""  # a geometry rule's where: which surfaces
 
     @property
     def ok(self) -> bool:
@@ -216,12 +217,123 @@ def clears_burden(case: Case, burden_height_m: float) -> Reading:
     theta = np.linspace(arc.theta_start_deg, arc.theta_end_deg, 121)
     pts = np.array([arc.point(t) for t in theta])
     clearance = float(np.min(np.hypot(pts[:, 0], pts[:, 1]))) - (case.feed_conveyor.belt_radius_m + burden_height_m)
-    return Reading("clears_burden", clearance, 0.0, clearance / 0.05)  # scale: 50 mm
+    least = min_clearance_m(case)
+    return Reading("clears_burden", clearance, least, (clearance - least) / 0.05)  # scale: 50 mm
+
+
+def min_clearance_m(case: Case) -> float:
+    """The least gap a design keeps between parts [m]: ``design.rules.min_clearance_m``, or one particle diameter."""
+    given = case.design.rules.min_clearance_m if case.design is not None else None
+    return float(given) if given is not None else float(case.material.mean_diameter_m)
+
+
+def surface_polyline(arc, n: int = 61) -> np.ndarray:
+    """Points (x, z) [m] along a hood's or spoon's liner from its start to its exit, straight run included."""
+    theta = np.linspace(arc.theta_start_deg, arc.theta_end_deg, n)
+    return np.array([arc.point(t) for t in theta] + ([arc.exit_point()] if arc.exit_straight_m > 0 else []))
+
+
+def _segment_distances(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Distance [m] from each point p (n, 2) to each segment a-b (m, 2): an (n, m) array."""
+    ab = b - a
+    length2 = np.maximum(np.sum(ab * ab, axis=1), 1e-30)
+    t = np.clip(np.einsum("nmk,mk->nm", p[:, None, :] - a[None, :, :], ab) / length2, 0.0, 1.0)
+    nearest = a[None, :, :] + t[..., None] * ab[None, :, :]
+    return np.hypot(*(p[:, None, :] - nearest).transpose(2, 0, 1))
+
+
+def _crossings(u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Where polyline u crosses polyline v, as distances along u from its start [m] (empty: no crossing)."""
+    a, b = u[:-1], u[1:]
+    c, d = v[:-1], v[1:]
+    r, s = b - a, d - c
+    denom = r[:, None, 0] * s[None, :, 1] - r[:, None, 1] * s[None, :, 0]
+    qp = c[None, :, :] - a[:, None, :]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = (qp[..., 0] * s[None, :, 1] - qp[..., 1] * s[None, :, 0]) / denom
+        w = (qp[..., 0] * r[:, None, 1] - qp[..., 1] * r[:, None, 0]) / denom
+    hit = (np.abs(denom) > 1e-15) & (t >= 0) & (t <= 1) & (w >= 0) & (w <= 1)
+    i, _ = np.nonzero(hit)
+    seg = np.hypot(*r.T)
+    start = np.concatenate([[0.0], np.cumsum(seg)])[:-1]
+    return start[i] + t[hit] * seg[i]
+
+
+def polyline_clearance(u: np.ndarray, v: np.ndarray, v_trimmable: bool = True) -> float:
+    """Signed clearance between two polylines [m].
+
+    Apart: their least distance.  Crossing: minus the length of surface that would have to be
+    cut off to part them (from the nearer end of a surface to its farthest crossing), the
+    shorter of the two cuts; a fixed part (``v_trimmable=False``: a belt) is never cut.
+    """
+    along_u = _crossings(u, v)
+    if along_u.size:
+        def cut(points: np.ndarray, at: np.ndarray) -> float:
+            total = float(np.sum(np.hypot(*np.diff(points, axis=0).T)))
+            return min(float(at.max()), total - float(at.min()))
+        cuts = [cut(u, along_u)] + ([cut(v, _crossings(v, u))] if v_trimmable else [])
+        return -min(cuts)
+    return float(min(_segment_distances(u, v[:-1], v[1:]).min(), _segment_distances(v, u[:-1], u[1:]).min()))
+
+
+#: Length of the belts' straight runs the surfaces are checked against [m]: longer than any design space.
+BELT_RUN_M = 50.0
+
+
+def equipment_lines(case: Case) -> dict[str, np.ndarray]:
+    """The belts as polylines (x, z) [m]: the feed belt's carrying and return runs behind the pulley
+    (tangent to its belt radius, at the belt's inclination) and the receiving belt's surface
+    (through ``surface_z_m`` at the spoon's exit, as the DEM model lays it, at its inclination)."""
+    fc = case.feed_conveyor
+    beta = math.radians(fc.inclination_deg)
+    along = np.array([math.cos(beta), math.sin(beta)])
+    up = np.array([-math.sin(beta), math.cos(beta)])
+    rb = fc.belt_radius_m
+    lines = {"the feed belt": np.array([rb * up, rb * up - BELT_RUN_M * along]),
+             "the feed belt's return run": np.array([-rb * up, -rb * up - BELT_RUN_M * along])}
+    rc = case.receiving_conveyor
+    if rc is not None:
+        last = case.spoon if case.spoon is not None else case.hood
+        x0 = last.exit_point()[0] if last is not None else 0.0
+        alpha = math.radians(rc.inclination_deg)
+        d = np.array([math.cos(alpha), math.sin(alpha)])
+        pivot = np.array([x0, rc.surface_z_m])
+        lines["the receiving belt"] = np.array([pivot - BELT_RUN_M * d, pivot + BELT_RUN_M * d])
+    return lines
+
+
+def surfaces_clear(case: Case) -> Reading:
+    """How far hood and spoon (their straight runs included) stay clear of each other, the head pulley
+    and the belts [m] (negative: they cross, by the length of surface that would have to go).
+
+    Pairs: hood with spoon; each surface with the feed belt's carrying and return runs and the
+    receiving belt; the spoon with the pulley's belt circle (the hood's clearance over the pulley
+    and its burden is :func:`clears_burden`).  The smallest clearance counts; ``note`` names its pair.
+    """
+    surfaces = {kind: surface_polyline(getattr(case, kind)) for kind in ("hood", "spoon")
+                if getattr(case, kind) is not None}
+    pairs: list[tuple[float, str]] = []
+    if len(surfaces) == 2:
+        pairs.append((polyline_clearance(surfaces["hood"], surfaces["spoon"]), "between the hood and the spoon"))
+    for name, line in equipment_lines(case).items():
+        for kind, pts in surfaces.items():
+            pairs.append((polyline_clearance(pts, line, v_trimmable=False), f"between the {kind} and {name}"))
+    if "spoon" in surfaces:
+        r = np.hypot(surfaces["spoon"][:, 0], surfaces["spoon"][:, 1])
+        pairs.append((float(r.min()) - case.feed_conveyor.belt_radius_m, "between the spoon and the head pulley"))
+    if not pairs:
+        return Reading("surfaces_clear", math.inf, 0.0, math.inf)
+    value, note = min(pairs)
+    least = min_clearance_m(case)
+    return Reading("surfaces_clear", value, least, (value - least) / 0.05, note)  # scale: 50 mm
 
 
 #: Besides :data:`RULES`: the box, and a stream that reaches every surface and the belt at all.
 GEOMETRY_RULES = {
-    "clears_burden": "the hood stays outside the pulley's belt and the envelope's deepest burden on it [m]; chute's",
+    "surfaces_clear": "hood, spoon and their straight runs clear of each other, the head pulley and the belts [m]; "
+                      "chute's",
+    "clears_burden": "the hood stays outside the pulley's belt and the envelope's deepest burden on it by at least "
+                     "design.rules.min_clearance_m (default: one particle diameter) [m]; chute's",
     "fits_space": "hood and spoon inside design.space, the spoon's exit above the receiving belt [m]; the designer's",
     "stream_path": "the stream meets the hood, the spoon and the belt (chute flow computes every zone)",
 }

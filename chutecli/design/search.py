@@ -26,7 +26,7 @@ import numpy as np
 from scipy.optimize import differential_evolution, minimize
 
 from chutecli.errors import CaseError, ChuteError
-from chutecli.predict.trajectory import burden, material_terminal_velocity, stream_launch
+from chutecli.predict.trajectory import burden, material_terminal_velocity, stream_launch, stream_launches
 from chutecli.predict.transfer import FLIGHT_DT_S, TransferFlow, exit_state, free_flight, predict_flow
 from chutecli.design.layout import (
     OperatingPoint,
@@ -39,7 +39,7 @@ from chutecli.design.layout import (
     spoon_on,
     widen_to_catch,
 )
-from chutecli.design.rules import GEOMETRY_RULES, RULES, Reading, clears_burden, fits_space, read_rules
+from chutecli.design.rules import GEOMETRY_RULES, RULES, Reading, clears_burden, fits_space, read_rules, surfaces_clear
 from chutecli.spec.model import Case
 
 #: Cost per unit of normalised margin broken: far above any objective term (each is O(1)).
@@ -51,6 +51,9 @@ SIZE_SCALE_M = 1.0
 #: Time of flight along the stream at which a surface may be placed [s]: from just clear of
 #: the pulley (or hood exit) to a 1.2 m drop from rest.
 FLIGHT_TIME_RANGE_S = (0.02, 0.5)
+#: Step of the hood's end angle when chute chooses it [deg]: a fabricator's drawing, and each
+#: end angle's hood flows are computed once.
+HOOD_END_STEP_DEG = 0.5
 #: Arc of spoon after its nominal impact [deg].
 SPOON_SPAN_RANGE_DEG = (15.0, 120.0)
 
@@ -73,6 +76,12 @@ class Evaluation:
     failures: list[str]  # per point: why the stream does not get through ("" when it does)
     space: Optional[Reading] = None
     clearance: Optional[Reading] = None
+    interference: Optional[Reading] = None
+
+    @property
+    def geometry(self) -> list[Reading]:
+        """The geometry's readings (the same at every operating point)."""
+        return [r for r in (self.space, self.clearance, self.interference) if r is not None and math.isfinite(r.value)]
 
     def worst(self) -> dict[str, tuple[Reading, OperatingPoint]]:
         """Each rule's smallest margin over the envelope, with the point it occurs at."""
@@ -81,9 +90,8 @@ class Evaluation:
             for r in readings:
                 if r.rule not in out or r.margin < out[r.rule][0].margin:
                     out[r.rule] = (r, point)
-        for whole in (self.space, self.clearance):  # geometry: the same at every point
-            if whole is not None and math.isfinite(whole.value):
-                out[whole.rule] = (whole, self.points[0])
+        for whole in self.geometry:
+            out[whole.rule] = (whole, self.points[0])
         return out
 
     @property
@@ -108,17 +116,19 @@ class Evaluation:
         broken = sorted((r.margin, r, p) for r, p in self.worst().values() if not r.ok)
         for _, r, p in broken:
             rule = RULES.get(r.rule)
-            unit = f" {rule.unit}" if rule and rule.unit not in ("-",) else ""
+            unit = f" {rule.unit}" if rule and rule.unit not in ("-",) else " m" if r.rule in GEOMETRY_RULES else ""
             sense = rule.sense if rule else ">="
             excess = abs(r.value - r.limit)
             lines.append(f"{r.rule} {r.value:.3g}{unit} against {sense} {r.limit:.3g}{unit} "
-                         f"(missed by {excess:.3g}{unit}) {where(r.rule, p)}")
+                         f"(missed by {excess:.3g}{unit}) {where(r.rule, p, r.note)}")
         return lines
 
 
-def where(rule: str, point: OperatingPoint) -> str:
+def where(rule: str, point: OperatingPoint, note: str = "") -> str:
     """Where a rule's worst value occurs: an operating point, or the geometry (the same at every point)."""
-    return "for the geometry" if rule in GEOMETRY_RULES else f"at {point.label}"
+    if rule in GEOMETRY_RULES:
+        return f"for the geometry ({note})" if note else "for the geometry"
+    return f"at {point.label}"
 
 
 @dataclass
@@ -137,6 +147,7 @@ class ParetoRow:
             "worst_belt_speed_mismatch": e.worst_value("exit_vs_belt_speed"),
             "belt_speed_band": case.design.rules.belt_speed_band,
             "surface_length_m": e.size_m, "feasible": e.feasible,
+            "hood_theta_end_deg": e.hood.theta_end_deg if e.hood is not None else None,
             "spoon_radius_m": e.spoon.radius_m, "spoon_theta_start_deg": e.spoon.theta_start_deg,
             "spoon_theta_end_deg": e.spoon.theta_end_deg,
         }
@@ -168,6 +179,17 @@ def _path_from(state, case: Case):
     return free_flight(*state, _drag(case))
 
 
+def _stream_edges_leaving(flow: TransferFlow, brief: Case) -> list:
+    """The free falls of the stream's two edges from the hood's exit: its liner side and its free
+    surface, the stream's depth at the exit nearer the hood's centre (the stream rides under the hood)."""
+    x, z, vx, vz = exit_state(flow.case, flow.hood)
+    zone = flow.hood
+    depth = zone.depth_m[np.isfinite(zone.depth_m)]
+    h = float(depth[-1]) if depth.size else 0.0
+    t = math.radians(zone.exit_theta_deg)
+    return [_path_from((x, z, vx, vz), brief), _path_from((x - h * math.cos(t), z - h * math.sin(t), vx, vz), brief)]
+
+
 def _predict(case: Case, upstream: Optional[TransferFlow] = None) -> tuple[Optional[TransferFlow], str]:
     try:
         return predict_flow(case, upstream=upstream), ""
@@ -191,7 +213,8 @@ def evaluate(brief: Case, hood, spoon, points: list[OperatingPoint],
         counter.n += 1
     placed = brief.model_copy(update={"hood": hood, "spoon": spoon})
     deepest = max(burden(case_at(brief, p)).height_m for p in points)
-    return Evaluation(hood, spoon, points, flows, readings, failures, fits_space(placed), clears_burden(placed, deepest))
+    return Evaluation(hood, spoon, points, flows, readings, failures, fits_space(placed), clears_burden(placed, deepest),
+                      surfaces_clear(placed))
 
 
 def _loadable(brief: Case, arc) -> bool:
@@ -218,7 +241,7 @@ def _search(cost: Callable[[np.ndarray], float], bounds: list[tuple[float, float
     s = brief.design.search
     res = differential_evolution(cost, bounds, maxiter=s.generations, popsize=s.population, seed=s.seed,
                                  polish=False, tol=0.0, init="sobol" if len(bounds) > 1 else "latinhypercube")
-    return _polish(cost, res.x, bounds, 20 * len(bounds))
+    return _polish(cost, res.x, bounds, s.polish_per_variable * len(bounds))
 
 
 def _polish(cost, x0, bounds, maxfev: int) -> np.ndarray:
@@ -253,8 +276,9 @@ def design_transfer(brief: Case, say: Callable[[str], None] = lambda s: None) ->
     nominal = nominal_point(brief)
     counter = _Counter()
     drag = _drag(brief)
-    launches = [stream_launch(case_at(brief, p)) for p in points]
-    discharges = [free_flight(*s, drag) for s in launches]
+    # every surface must catch the whole stream, its upper and lower edges as well as its centroid:
+    # a hood placed on the centroid alone let a fifth of a DEM stream pass behind its start (docs/design.md)
+    discharges = [free_flight(*s, drag) for p in points for s in stream_launches(case_at(brief, p)).values()]
     nominal_discharge = free_flight(*stream_launch(case_at(brief, nominal)), drag)
     stage_x: dict = {}
     hood = None
@@ -297,33 +321,65 @@ def design_transfer(brief: Case, say: Callable[[str], None] = lambda s: None) ->
         hood = best.hood
         stage_x["hood"] = xh.tolist()
         upstream = best.flows
-        nominal_flow, why = _predict(case_at(brief, nominal, hood=hood, spoon=None, receiving_conveyor=None))
-        if nominal_flow is None:
-            raise DesignInfeasible(f"{brief.source}: design.hood: the envelope's middle does not flow through the "
-                                   f"designed hood: {why}")
-        falls = [_path_from(exit_state(f.case, f.hood), brief) for f in upstream]
-        nominal_fall = _path_from(exit_state(nominal_flow.case, nominal_flow.hood), brief)
 
     ds = d.spoon
     bounds = [FLIGHT_TIME_RANGE_S, (0.5, min(60.0, 2 * d.rules.max_impact_angle_deg)),
               (ds.radius_min_m, ds.radius_max_m), SPOON_SPAN_RANGE_DEG]
     if ds.exit_straight_max_m > 0:
         bounds.append((0.0, ds.exit_straight_max_m))
+    # the hood's end angle, when the brief leaves it to chute, is searched with the spoon: it sets
+    # where and how steeply the stream falls onto the spoon, which only the spoon's rules can judge
+    end_range = None
+    if hood is not None and d.hood.theta_end_max_deg is not None:
+        end_range = (d.hood.theta_end_deg, min(d.hood.theta_end_max_deg, hood.theta_start_deg - 2.0))
+        if end_range[1] > end_range[0]:
+            bounds.append(end_range)
+        else:
+            end_range = None
     cache_s: dict = {}
+    cache_h: dict = {}
     taper = (ds.converging_from_share, ds.converging_exit_width_m) if ds.converging_exit_width_m is not None else None
+
+    def hood_ending(end_deg: float):
+        """(hood, its flows at every point, every point's fall, the nominal fall) with the hood ending at end_deg."""
+        key = round(end_deg / HOOD_END_STEP_DEG) * HOOD_END_STEP_DEG
+        if key not in cache_h:
+            h = hood if key == hood.theta_end_deg else hood.model_copy(update={"theta_end_deg": float(key)})
+            flows = [_predict(case_at(brief, p, hood=h, spoon=None, receiving_conveyor=None))[0] for p in points]
+            nominal_flow, why = _predict(case_at(brief, nominal, hood=h, spoon=None, receiving_conveyor=None))
+            if nominal_flow is None or any(f is None for f in flows):
+                cache_h[key] = None
+            else:
+                edges = [path for f in flows for path in _stream_edges_leaving(f, brief)]
+                cache_h[key] = (h, flows, edges, _path_from(exit_state(nominal_flow.case, nominal_flow.hood), brief))
+        return cache_h[key]
+
+    if hood is not None:
+        if hood_ending(hood.theta_end_deg) is None:
+            raise DesignInfeasible(f"{brief.source}: design.hood: the envelope's middle does not flow through the "
+                                   f"designed hood")
+        _, upstream, falls, nominal_fall = hood_ending(hood.theta_end_deg)
 
     def spoon_eval(x):
         key = tuple(np.round(x, 6))
         if key not in cache_s:
+            h, up, fall_paths, nominal_path = hood, upstream, falls, nominal_fall
+            if end_range is not None:
+                ending = hood_ending(x[-1])
+                if ending is None:
+                    cache_s[key] = None
+                    return None
+                h, up, fall_paths, nominal_path = ending
             try:
-                s = spoon_on(point_on(nominal_fall, x[0], FLIGHT_DT_S), x[1], x[2], x[3], ds.width_m, ds.liner,
-                             x[4] if len(x) > 4 else 0.0, brief.receiving_conveyor.inclination_deg, taper)
-                s = widen_to_catch("spoon", s, falls)
+                s = spoon_on(point_on(nominal_path, x[0], FLIGHT_DT_S), x[1], x[2], x[3], ds.width_m, ds.liner,
+                             x[4] if ds.exit_straight_max_m > 0 else 0.0, brief.receiving_conveyor.inclination_deg,
+                             taper)
+                s = widen_to_catch("spoon", s, fall_paths)
             except ValueError:
                 s = None
             if s is not None and not _loadable(brief, s):
                 s = None
-            cache_s[key] = None if s is None else evaluate(brief, hood, s, points, upstream=upstream, counter=counter)
+            cache_s[key] = None if s is None else evaluate(brief, h, s, points, upstream=up, counter=counter)
         return cache_s[key]
 
     def spoon_cost(x, impact_w=d.objective.impact, belt_w=d.objective.belt_speed):
@@ -333,13 +389,14 @@ def design_transfer(brief: Case, say: Callable[[str], None] = lambda s: None) ->
     xs = _search(spoon_cost, bounds, brief)
     chosen = _reached(spoon_eval(xs), brief, "spoon", "fall")
     stage_x["spoon"] = xs.tolist()
+    hood = chosen.hood
 
     say(f"trade-off: {d.search.pareto_points} designs from gentlest impact to closest belt speed ...")
     pareto = []
     for w in np.linspace(1.0, 0.0, d.search.pareto_points):
         total = d.objective.impact + d.objective.belt_speed or 1.0
         iw, bw = float(w) * total, float(1 - w) * total
-        x = _polish(lambda v: spoon_cost(v, iw, bw), xs, bounds, 12 * len(bounds))
+        x = _polish(lambda v: spoon_cost(v, iw, bw), xs, bounds, max(1, round(0.6 * d.search.polish_per_variable)) * len(bounds))
         e = spoon_eval(x)
         if e is not None and not any(e.failures):
             pareto.append(ParetoRow(iw, bw, e))

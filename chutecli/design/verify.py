@@ -22,15 +22,18 @@ k > 1 says so.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable
+from typing import Callable, Optional
 
 import numpy as np
 import pandas as pd
+from scipy.optimize import minimize_scalar
 
 from chutecli.design.layout import OperatingPoint, case_at
 from chutecli.design.search import DesignResult
 from chutecli.predict.trajectory import burden
+from chutecli.predict.transfer import predict_flow
 
 #: Coarse-graining factors validated in docs/coarse-graining.md (hood and trajectory tables).
 VALIDATED_K = (2.0, 1.5)
@@ -107,7 +110,8 @@ def verify_with_dem(result: DesignResult, folder: Path, run: Callable, read: Cal
         spilled = float(mb.get("lost_kg") or 0.0) / inserted if inserted > 0 else math.nan
         ratio = along(v_dem) / vb if vb > 0 else math.nan
         rows.append({
-            "belt_speed_mps": p.belt_speed_mps, "feed_rate_tph": p.feed_rate_tph, "coarse_graining": k,
+            "belt_speed_mps": p.belt_speed_mps, "feed_rate_tph": p.feed_rate_tph,
+            "receiving_speed_mps": p.receiving_speed_mps, "coarse_graining": k,
             "spoon_exit_theta_deg": theta, "samples": n,
             "roberts_exit_mps": v_rob, "dem_exit_mps": v_dem, "dem_exit_half_interval_mps": half,
             "dem_agrees_with_roberts": bool(abs(v_dem - v_rob) <= half) if math.isfinite(v_rob) else False,
@@ -118,3 +122,80 @@ def verify_with_dem(result: DesignResult, folder: Path, run: Callable, read: Cal
             "dem_contained": bool(spilled <= MAX_SPILLED_SHARE),
         })
     return pd.DataFrame(rows)
+
+
+#: Range a constant equivalent friction is fitted in when DEM revises the design (ChuteFlow's bounds).
+FITTED_FRICTION_RANGE = (0.01, 1.5)
+
+
+@dataclass(frozen=True)
+class Revision:
+    """Why and how the design is revised once after DEM: the corners that disagreed, and the model fix.
+
+    The fix is a constant equivalent friction ``chute_flow.equivalent_friction`` (instead of Roberts'
+    eq. 1 along the flow) fitted so that Roberts' spoon exit speed at the disagreeing corners matches
+    DEM's there (least squares): the DEM/analytic offset measured at those corners, carried into the
+    model the search runs on.
+    """
+
+    corners: list[str]
+    offsets_mps: list[float]  # DEM minus Roberts at each disagreeing corner
+    half_intervals_mps: list[float]
+    equivalent_friction: float
+    roberts_after_mps: list[float]  # Roberts with the fitted friction at those corners
+
+    def describe(self) -> str:
+        parts = [f"{c}: DEM - Roberts = {o:+.2f} m/s, beyond DEM's ±{h:.2f}" for c, o, h in
+                 zip(self.corners, self.offsets_mps, self.half_intervals_mps)]
+        return (f"revised once: {'; '.join(parts)}; Roberts' model refitted with a constant equivalent friction "
+                f"{self.equivalent_friction:.3f} (its spoon exit then {', '.join(f'{v:.2f}' for v in self.roberts_after_mps)}"
+                f" m/s) and the design searched again")
+
+
+def disagreeing(table: pd.DataFrame) -> pd.DataFrame:
+    """The corners where DEM's spoon exit speed and Roberts' differ by more than DEM's 95 % interval."""
+    finite = np.isfinite(table["dem_exit_mps"]) & np.isfinite(table["roberts_exit_mps"])
+    beyond = (table["dem_exit_mps"] - table["roberts_exit_mps"]).abs() > table["dem_exit_half_interval_mps"]
+    return table[finite & beyond]
+
+
+def roberts_exit_mps(designed, point: OperatingPoint, theta_deg: float, friction: Optional[float]) -> float:
+    """Roberts' stream speed on the designed spoon at ``theta_deg`` [m/s], with a constant equivalent
+    friction (None: eq. 1 along the flow, as designed)."""
+    case = case_at(designed, point)
+    case = case.model_copy(update={"chute_flow": case.chute_flow.model_copy(update={"equivalent_friction": friction})})
+    flow = predict_flow(case)
+    return float(flow.spoon.at(np.array([theta_deg]))[0][0])
+
+
+def fit_equivalent_friction(designed, rows: pd.DataFrame) -> tuple[float, list[float]]:
+    """The constant equivalent friction that makes Roberts' spoon exit speed match DEM's at ``rows``
+    (least squares over them, bounded by :data:`FITTED_FRICTION_RANGE`), and Roberts' speeds with it."""
+    points = [OperatingPoint(r.belt_speed_mps, r.feed_rate_tph, r.receiving_speed_mps) for r in rows.itertuples()]
+
+    def misfit(mu: float) -> float:
+        return sum((roberts_exit_mps(designed, p, r.spoon_exit_theta_deg, mu) - r.dem_exit_mps) ** 2
+                   for p, r in zip(points, rows.itertuples()))
+
+    best = minimize_scalar(misfit, bounds=FITTED_FRICTION_RANGE, method="bounded", options={"xatol": 1e-4})
+    mu = float(best.x)
+    return mu, [roberts_exit_mps(designed, p, r.spoon_exit_theta_deg, mu) for p, r in zip(points, rows.itertuples())]
+
+
+def revision(designed, table: pd.DataFrame) -> Optional[Revision]:
+    """What DEM asks of the design, or None when DEM agrees with Roberts at every corner within its interval."""
+    rows = disagreeing(table)
+    if rows.empty:
+        return None
+    mu, after = fit_equivalent_friction(designed, rows)
+    return Revision([f"{r.belt_speed_mps:g} m/s, {r.feed_rate_tph:g} t/h" for r in rows.itertuples()],
+                    list(rows["dem_exit_mps"] - rows["roberts_exit_mps"]), list(rows["dem_exit_half_interval_mps"]),
+                    mu, after)
+
+
+def revised_brief(brief, rev: Revision):
+    """The brief the design is searched again on: Roberts with DEM's fitted friction."""
+    out = brief.model_copy(update={"chute_flow": brief.chute_flow.model_copy(
+        update={"equivalent_friction": rev.equivalent_friction})})
+    out._source = brief.source
+    return out

@@ -614,8 +614,12 @@ class DesignSurface(_Section):
     width_m: SurfaceWidth
     radius_min_m: ArcRadius = 0.2
     radius_max_m: ArcRadius = 3.0
-    #: Hood only: the angle its arc ends at (0: the stream leaves it vertical, as the rig's hood).
+    #: Hood only: the angle its arc ends at (0: the stream leaves it vertical, as the rig's hood);
+    #: with theta_end_max_deg, the lowest end angle chute may choose.
     theta_end_deg: ArcAngle = 0.0
+    #: Hood only: let chute choose the hood's end angle between theta_end_deg and this, with the
+    #: spoon (the end angle sets where and how steeply the stream falls onto it); default: fixed.
+    theta_end_max_deg: Optional[ArcAngle] = None
     #: Spoon only: longest straight run tangent to its exit chute may add [m] (0: none).
     exit_straight_max_m: bounded(0, 20, "straight exit section [m]") = 0.0
     #: Spoon only: narrow the spoon linearly to this width at its exit (the rig's Figure 13); default: no taper.
@@ -629,6 +633,8 @@ class DesignSurface(_Section):
             raise ValueError("radius_min_m must not exceed radius_max_m")
         if self.converging_exit_width_m is not None and self.converging_exit_width_m > self.width_m:
             raise ValueError("converging_exit_width_m must not exceed width_m")
+        if self.theta_end_max_deg is not None and self.theta_end_max_deg < self.theta_end_deg:
+            raise ValueError("theta_end_max_deg must not be below theta_end_deg")
         return self
 
 
@@ -657,6 +663,9 @@ class DesignRules(_Section):
     max_landing_angle_deg: bounded(1, 90, "landing angle to the belt [deg]") = 30.0
     #: Largest rebound off the spoon, in particle diameters.
     max_bounce_diameters: bounded(0.1, 1000, "rebound height in particle diameters") = 10.0
+    #: Least gap between the hood and the burden's top on the pulley, and between any two parts
+    #: (surfaces_clear) [m]; default: one particle diameter (a lump standing proud of the burden).
+    min_clearance_m: Optional[bounded(0, 1, "clearance [m]")] = None
 
 
 class DesignObjective(_Section):
@@ -676,6 +685,9 @@ class DesignSearch(_Section):
     seed: Annotated[int, Field(strict=True, ge=0, lt=2**31)] = 17
     #: Designs of the Pareto table (objective weights from all-impact to all-belt-speed).
     pareto_points: counted(11, "designs in the Pareto table") = 5
+    #: Nelder-Mead evaluations per variable polishing each stage's best (the Pareto rows get 60 %
+    #: of it): a smaller budget makes a quick search (the property tests), never a weaker check.
+    polish_per_variable: counted(200, "Nelder-Mead evaluations per variable") = 20
 
 
 class Design(_Section):

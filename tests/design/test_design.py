@@ -1,8 +1,7 @@
 """``chute design`` end to end on the rig's brief, at one operating point and a small search.
 
-The search is cut to 10 generations of 6 per variable (about 3 s of CPU a design) so that
-the properties can be tried on several briefs; the full envelope and search are
-benchmarks (docs/design.md).  What is checked is exact, not toleranced: a design is read
+The search is cut to the property tests' quick budget (tests/design/test_properties.py, under
+1 s of CPU a design); the full envelope and search are benchmarks (docs/design.md).  What is checked is exact, not toleranced: a design is read
 back from the file written and predicted again by chute flow's own code.
 """
 
@@ -11,18 +10,18 @@ from __future__ import annotations
 import copy
 import re
 
+import pandas as pd
 import pytest
 import yaml
 from click.testing import CliRunner
-from hypothesis import HealthCheck, given, settings
-from hypothesis import strategies as st
 
 from chutecli.cli.main import cli
 from chutecli.design.layout import operating_points
-from chutecli.design.search import design_transfer, evaluate, infeasible_message
+from chutecli.design.search import evaluate
 from chutecli.predict.transfer import predict_flow
-from chutecli.spec.loader import case_from_mapping, load_case
+from chutecli.spec.loader import load_case
 from tests.conftest import CASES
+from tests.design.test_properties import QUICK
 
 BRIEF = CASES / "design" / "uow_rig.yaml"
 
@@ -30,7 +29,7 @@ BRIEF = CASES / "design" / "uow_rig.yaml"
 def small_brief(**rules) -> dict:
     data = yaml.safe_load(BRIEF.read_text())
     data["design"]["envelope"] = {"belt_speeds_mps": [3.0], "feed_rates_tph": [5]}
-    data["design"]["search"] = {"generations": 10, "population": 6, "pareto_points": 2}
+    data["design"]["search"] = {**QUICK, "pareto_points": 2}
     data["design"]["rules"] = rules
     return data
 
@@ -81,25 +80,17 @@ def test_an_infeasible_request_names_the_rule_and_by_how_much(tmp_path):
     result = CliRunner().invoke(cli, ["design", str(brief), "--out", str(tmp_path / "out")])
     assert result.exit_code == 2
     line = result.output.strip().splitlines()[-1]
-    m = re.search(r"(?:hood|spoon)_thin_stream ([0-9.]+) against <= 0.01 \(missed by ([0-9.]+)\)", line)
+    m = re.search(r"keep every rule: ([a-z_]+) ([-0-9.e+]+)(?: [a-z ]+)? against (<=|>=) ([-0-9.e+]+)(?: [a-z ]+)? "
+                  r"\(missed by ([-0-9.e+]+)\)", line)
     assert m, line
-    assert float(m.group(2)) == pytest.approx(float(m.group(1)) - 0.01, rel=2e-2)  # 3 significant figures each
+    assert float(m.group(5)) == pytest.approx(abs(float(m.group(2)) - float(m.group(4))), rel=2e-2)  # 3 figures each
+    checks = pd.read_csv(tmp_path / "out" / "checks.csv")
+    designed = checks[checks.geometry == "designed"]
+    assert not designed[designed.rule == m.group(1)].ok.all()  # the rule named is broken in the compromise
+    thin = designed[designed.rule.str.endswith("thin_stream")]
+    assert len(thin) and not thin.ok.any()  # and the impossible one is among the broken
     assert (tmp_path / "out" / "compromise.yaml").is_file() or (tmp_path / "out" / "compromise.txt").is_file()
     assert not (tmp_path / "out" / "designed.yaml").exists()
-
-
-@settings(max_examples=3, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(limit=st.floats(4.0, 20.0))
-def test_tightening_the_impact_rule_never_yields_a_design_that_breaks_it(limit):
-    brief = case_from_mapping(small_brief(max_impact_angle_deg=limit), BRIEF)
-    result = design_transfer(brief)
-    message = infeasible_message(result)
-    if message is None:
-        e = evaluate(result.case, result.case.hood, result.case.spoon, operating_points(result.case))
-        impacts = [r.value for readings in e.readings for r in readings if r.rule.endswith("impact_angle")]
-        assert impacts and max(impacts) <= limit
-    else:
-        assert re.search(r": [a-z_]+ .* \(missed by ", message), message
 
 
 def test_a_brief_without_design_section_is_refused(tmp_path):
