@@ -65,8 +65,8 @@ design:
     belt_speeds_mps: [3.0]
     feed_rates_tph: [5]
     receiving_follows_feed: false   # the receiving belt runs at receiving_conveyor.belt_speed_mps throughout
-  rules: {min_clearance_m: 0.03}    # three of the run's 10 mm spheres: they ride the belt proud of the pellets' burden
-  search: {generations: 25, population: 8, pareto_points: 2}
+  rules: {min_clearance_m: 0.012}   # one of the run's 10 mm spheres and a little: they ride proud of the pellets' burden
+  search: {generations: 15, population: 6, pareto_points: 2}
 dem:                                # a smoke run: coarse, short, not a result (as cases/smoke_hood.yaml)
   particle_diameter_m: 0.010
   feed_length_m: 0.3

@@ -8,9 +8,9 @@ every operating point of the envelope with :func:`chutecli.predict.transfer.pred
 and reads every rule (:mod:`chutecli.design.rules`); the worst operating point counts.
 
 The cost of a design is the weighted objective (worst impact angle over its limit,
-worst belt-speed mismatch over its band, surface length) plus a penalty of
-``PENALTY`` per unit of normalised margin broken, so a design that keeps every rule
-always beats one that does not.  Differential evolution searches each stage
+worst belt-speed mismatch over its band, surface length) plus, when any rule is broken,
+``PENALTY`` and ``PENALTY`` per unit of normalised margin broken, so a design that keeps
+every rule beats one that does not (the objective's terms are each O(1)).  Differential evolution searches each stage
 (global: the penalty landscape has plateaus), Nelder-Mead polishes; the Pareto table
 repeats the spoon's polish with the objective's weight moved from the impact to the
 belt speed.
@@ -230,7 +230,10 @@ def _cost(e: Optional[Evaluation], brief: Case, impact_w: float, belt_w: float) 
         return UNREACHABLE + 100.0 * n_fail
     rules = brief.design.rules
     obj = brief.design.objective
-    cost = PENALTY * e.violation()
+    broken = e.violation()
+    # a step as well as the slope: with the slope alone a design 1e-5 deg past a limit costs less than
+    # the objective gains there, and the search settled on it (the rig's landing angle, 2026-12-16)
+    cost = PENALTY * broken + (PENALTY if broken > 0 else 0.0)
     cost += impact_w * e.worst_value("hood_impact_angle", "spoon_impact_angle") / rules.max_impact_angle_deg
     cost += belt_w * e.worst_value("exit_vs_belt_speed") / rules.belt_speed_band
     cost += obj.size * e.size_m / SIZE_SCALE_M
