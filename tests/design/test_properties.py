@@ -18,14 +18,14 @@ from pathlib import Path
 import pytest
 import yaml
 from click.testing import CliRunner
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, Phase, given, settings
 from hypothesis import strategies as st
 
 from chutecli.cli.main import cli
 from chutecli.design.layout import operating_points
 from chutecli.design.outputs import designed_case_text
 from chutecli.design.search import DesignInfeasible, design_transfer, evaluate, infeasible_message
-from chutecli.spec.loader import case_from_mapping, load_case
+from chutecli.spec.loader import load_case
 from tests.conftest import CASES
 
 BRIEF = CASES / "design" / "uow_rig.yaml"
@@ -38,7 +38,8 @@ TIGHTENABLE = {
     "max_landing_angle_deg": (("landing_angle",), 1.0),
     "max_bounce_diameters": (("spoon_bounce",), 0.1),
 }
-PROPERTY = settings(max_examples=5, deadline=None, derandomize=True,
+#: No shrinking: each example is a search of seconds, and a failing brief is reported as drawn.
+PROPERTY = settings(max_examples=5, deadline=None, derandomize=True, phases=[Phase.explicit, Phase.generate],
                     suppress_health_check=[HealthCheck.too_slow])
 
 briefs = st.fixed_dictionaries({
@@ -59,14 +60,19 @@ def brief_mapping(draw: dict, **rules) -> dict:
 
 
 def designed_or_refused(data: dict):
-    """(result, message): message is None when a design keeping every rule was returned."""
-    brief = case_from_mapping(data, BRIEF)
-    try:
-        result = design_transfer(brief)
-    except DesignInfeasible as exc:  # a stage no stream gets through at all: said, not quantified
-        assert re.search(r"design\.(hood|spoon): no (hood|spoon) found that every", str(exc)), str(exc)
-        return None, str(exc)
-    return result, infeasible_message(result)
+    """(result, message, designed file's text) as ``chute design`` makes them from a brief file;
+    message is None when a design keeping every rule was returned (and the text is written)."""
+    with tempfile.TemporaryDirectory() as folder:
+        path = Path(folder) / "brief.yaml"
+        path.write_text(yaml.safe_dump(data, sort_keys=False))
+        brief = load_case(path, check_recordings=False)
+        try:
+            result = design_transfer(brief)
+        except DesignInfeasible as exc:  # a stage no stream gets through at all: said, not quantified
+            assert re.search(r"design\.(hood|spoon): no (hood|spoon) found that every", str(exc)), str(exc)
+            return None, str(exc), None
+        message = infeasible_message(result)
+        return result, message, designed_case_text(result) if message is None else None
 
 
 def assert_names_a_broken_rule(result, message: str) -> None:
@@ -87,9 +93,8 @@ def assert_names_a_broken_rule(result, message: str) -> None:
     assert float(m.group(4)) == float(f"{abs(reading.value - reading.limit):.3g}")
 
 
-def assert_passes_check_and_its_rules(result) -> None:
+def assert_passes_check_and_its_rules(text: str) -> None:
     """The designed file loads (``chute check``, exit 0) and keeps every rule at every operating point."""
-    text = designed_case_text(result)
     with tempfile.TemporaryDirectory() as folder:
         path = Path(folder) / "designed.yaml"
         path.write_text(text)
@@ -108,9 +113,9 @@ def assert_passes_check_and_its_rules(result) -> None:
 @PROPERTY
 @given(draw=briefs)
 def test_a_design_returned_passes_check_and_its_own_rules_or_names_the_rule_it_misses(draw):
-    result, message = designed_or_refused(brief_mapping(draw))
+    result, message, text = designed_or_refused(brief_mapping(draw))
     if message is None:
-        assert_passes_check_and_its_rules(result)
+        assert_passes_check_and_its_rules(text)
     elif result is not None:
         assert_names_a_broken_rule(result, message)
 
@@ -119,15 +124,15 @@ def test_a_design_returned_passes_check_and_its_own_rules_or_names_the_rule_it_m
 @given(draw=briefs, key=st.sampled_from(sorted(TIGHTENABLE)), share=st.floats(0.3, 0.95))
 def test_tightening_a_rule_never_yields_a_design_that_breaks_it(draw, key, share):
     """Tightened below the loose design's own worst value, so the loose design would break it."""
-    loose, message = designed_or_refused(brief_mapping(draw))
+    loose, message, _ = designed_or_refused(brief_mapping(draw))
     if message is not None:
         return  # nothing to tighten from
     names, lowest = TIGHTENABLE[key]
     worst = max(loose.chosen.worst()[n][0].value for n in names if n in loose.chosen.worst())
     tight = max(lowest, round(share * worst, 4))
-    result, message = designed_or_refused(brief_mapping(draw, **{key: tight}))
+    result, message, text = designed_or_refused(brief_mapping(draw, **{key: tight}))
     if message is None:
-        assert_passes_check_and_its_rules(result)
+        assert_passes_check_and_its_rules(text)
         for n in names:
             reading, _ = result.chosen.worst()[n]
             assert reading.limit == pytest.approx(tight) and reading.value <= tight
@@ -135,11 +140,11 @@ def test_tightening_a_rule_never_yields_a_design_that_breaks_it(draw, key, share
         assert_names_a_broken_rule(result, message)
 
 
-@settings(max_examples=2, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
+@settings(PROPERTY, max_examples=2)
 @given(draw=briefs, depth=st.floats(0.01, 0.02))
 def test_an_impossible_rule_is_named_with_its_amount(draw, depth):
     """A thin-stream limit of 1-2 % of the width: the rig's streams are 4-17 % deep, so no design exists."""
-    result, message = designed_or_refused(brief_mapping(draw, max_depth_over_width=depth))
+    result, message, _ = designed_or_refused(brief_mapping(draw, max_depth_over_width=depth))
     assert message is not None
     if result is not None:
         assert_names_a_broken_rule(result, message)
