@@ -5,6 +5,7 @@ from __future__ import annotations
 import copy
 import os
 import shutil
+import signal
 from pathlib import Path
 
 import pytest
@@ -17,6 +18,14 @@ HOOD_5TPH = CASES / "uow_hood_2mps_5tph.yaml"
 # The report's off-screen 3-D views cost seconds of CPU each: compare and diagnose draw them
 # in the tests that test them (tests/report/test_browser.py passes --views), not in every other.
 os.environ.setdefault("CHUTE_VIEWS", "0")
+
+# A shell without job control starts a background job (`make test &`, `nohup ... &`, a CI
+# runner) with SIGINT ignored, and an ignored signal stays ignored across fork and exec: the
+# engines and chute processes the Ctrl-C and watchdog tests start would then never see the
+# SIGINT those tests are about.  A Python handler is reset to the default on exec, so setting
+# Python's own handler here gives every child the default a terminal's Ctrl-C meets.
+if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+    signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
 @pytest.fixture
