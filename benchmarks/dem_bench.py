@@ -34,6 +34,7 @@ import numpy as np
 import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))  # run as a script (make bench-dem), its sibling benchmarks are imported as a package
 SMOKE = ROOT / "cases" / "smoke_hood.yaml"
 CHUTE = [sys.executable, "-m", "chutecli", "-q"]
 _THERMO = re.compile(r"^\s*(\d+)\s+([-+0-9.eE]+)\s+(\d+)\s+(?:[-+0-9.eE]+\s+){5}([-+0-9.eE]+)\s*$")
