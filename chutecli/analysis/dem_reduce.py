@@ -544,8 +544,7 @@ def _found_window(run: _RunFrame, series: _FlowSeries, warnings: list[str]) -> _
         try:
             start, t1, plateaus[name] = steady_window(series.times_s, series.flows_kgs[name])
         except ValueError as exc:
-            where = f"the {name}" if name != "level" else f"z = {run.level_z_m:.2f} m"
-            raise EngineError(_unsteady_message(run, series, name, where, exc)) from None
+            raise EngineError(_unsteady_message(run, series, name, exc)) from None
         t0 = max(t0, start)
     flow_zone = run.sections[0]
     plateau, feed = plateaus[flow_zone], run.manifest.mass_flow_kgs
@@ -554,21 +553,28 @@ def _found_window(run: _RunFrame, series: _FlowSeries, warnings: list[str]) -> _
     return _Window(t0, t1, series.flows_kgs[flow_zone])
 
 
-def _unsteady_message(run: _RunFrame, series: _FlowSeries, name: str, where: str, exc: ValueError) -> str:
-    """Why no steady window was found; a section starved while the feed goes on is said to be held upstream
-    (a chute blocking on a cohesive material or a stall), with the command that maps where it stays."""
+def _section_name(run: _RunFrame, section: str) -> str:
+    return f"the {section}" if section != "level" else f"z = {run.level_z_m:.2f} m"
+
+
+def _unsteady_message(run: _RunFrame, series: _FlowSeries, name: str, exc: ValueError) -> str:
+    """Why no steady window was found through section ``name``; a section starved while the feed goes on
+    is said to be held upstream (a chute blocking on a cohesive material or a stall), with the command that
+    maps where it stays over the contact dump's window."""
+    from chutecli.dem.deck import impact_window_s  # the error path only: the deck module is not needed to reduce
+
     feed = run.manifest.mass_flow_kgs
     late = {section: late_flow_kgs(series.times_s, series.flows_kgs[section]) for section in run.sections}
     starved = min(late, key=late.get)  # where it is held may be downstream of the first unsteady section
     if feed and late[starved] < HELD_UPSTREAM_FLOW_SHARE * feed:
-        start = max(float(series.times_s[0]), float(series.times_s[-1]) - 0.2)
-        at = f"the {starved}" if starved != "level" else f"z = {run.level_z_m:.2f} m"
-        return (f"{run.directory}: the flow through {at} falls to {late[starved]:.3f} kg/s over the run's last quarter "
+        start = max(float(series.times_s[0]), float(series.times_s[-1]) - impact_window_s(run.manifest.duration_s))
+        return (f"{run.directory}: the flow through {_section_name(run, starved)} falls to {late[starved]:.3f} kg/s "
+                "over the run's last quarter "
                 f"against a feed of {feed:.3f} kg/s, with {series.last_mass_kg:.2f} kg in the domain at the end: "
                 "material is held upstream (a blocking transfer: cohesion, a stall); map where it stays with "
                 f"`chute dem analyse {run.directory} --steady-from {start:.2f}` (summary.json, liners.contacts: "
                 "the liner area with long residence and a slow layer)")
-    return (f"{run.directory}: the stream never reaches a steady flow through {where} ({exc}); "
+    return (f"{run.directory}: the stream never reaches a steady flow through {_section_name(run, name)} ({exc}); "
             "run longer (dem.duration_s) or check the geometry")
 
 

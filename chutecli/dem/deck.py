@@ -84,6 +84,13 @@ LINER_CONTACT_FILE = "dumps/liner_contacts.txt"
 CONTACT_SAMPLES_PER_IMPACT = 2
 #: Simulated time of the contact dump at the end of the run [s], at most a quarter of the run.
 IMPACT_WINDOW_S = 0.2
+
+
+def impact_window_s(duration_s: float) -> float:
+    """Simulated time [s] the contact dump covers at the end of a run of ``duration_s``."""
+    return min(IMPACT_WINDOW_S, 0.25 * duration_s)
+
+
 #: Columns of the contact dump, in the order the deck asks for them.
 CONTACT_COLUMNS = ("mesh", "facet", "particle", "vx", "vy", "vz", "fx", "fy", "fz")
 
@@ -313,8 +320,8 @@ def deck_context(case: Case, meshes: dict[str, TriMesh], *, n_procs: int = 1) ->
     thermo_every = max(1, int(round(1.0 / THERMO_PER_S / dt)))
     liner_dump_every = max(1, dump_every // LINER_DUMPS_PER_DUMP)
     impact_every = max(1, int(plan.steps_per_collision // CONTACT_SAMPLES_PER_IMPACT))
-    impact_window_s = min(IMPACT_WINDOW_S, 0.25 * dem.duration_s)
-    impact_from_step = max(2, n_steps - int(round(impact_window_s / dt)))
+    contact_window_s = impact_window_s(dem.duration_s)
+    impact_from_step = max(2, n_steps - int(round(contact_window_s / dt)))
     mass_flow = fc.mass_flow_kgs
     return {
         "version": __version__,
@@ -354,7 +361,7 @@ def deck_context(case: Case, meshes: dict[str, TriMesh], *, n_procs: int = 1) ->
         "wall_meshes": [e.id for e in mesh_entries if not e.stressed],
         "impact_every": impact_every,
         "impact_from_step": impact_from_step,
-        "impact_window_s": impact_window_s,
+        "impact_window_s": contact_window_s,
         "contact_file": LINER_CONTACT_FILE,
         "liner_dump_every": liner_dump_every,
         "liner_dump_prefix": LINER_DUMP_PREFIX,
