@@ -21,6 +21,10 @@ stage runs LIGGGHTS itself:
    the baseline run, BIC, held-out bins (the screening's groups), posterior probability
    (prior x likelihood over the emulator's range, null included), and the verdict by the same
    rule as the screening (:func:`chutecli.analysis.verdict.decide`).
+   When a candidate's refit lands at its emulator's edge (not at its search range's), one more
+   DEM value is run beyond that edge (:func:`edge_extension`: one span of the values run past the
+   furthest value on that side, clipped to the search range; at most :data:`EXTEND_ROUNDS` round,
+   so at most one run per candidate and operating point) and the stage is refitted.
 5. **Separating measurement** from the DEM responses: the zone and operating point (recorded
    or not: the DEM tables hold hood, spoon and envelope) where the rivals' emulated DEM
    responses at their fitted values differ most, in error floors.
@@ -58,6 +62,15 @@ DEFAULT_TOP = 3
 DEFAULT_POINTS = 2
 #: The emulator is trusted this share of the span of the values run beyond either end.
 EXTRAPOLATION_SHARE = 0.25
+#: A refit at its emulator's edge gets one more DEM value this share of the span of the values run
+#: beyond the furthest value on that side (1: the span doubles; the emulator then reaches 1.25 spans
+#: further than before), clipped to the search range ...
+EXTEND_SHARE = 1.0
+#: ... in at most this many rounds per diagnosis (the cap: one DEM run per candidate at the edge and
+#: operating point; a fit still at the edge after it stays rejected, "resolve wider").
+EXTEND_ROUNDS = 1
+#: A refit this share of its window's width from an end is "at the edge" (as in the refit's test).
+EDGE_SHARE = 0.01
 #: Points of the refit's profile over the emulator's range.
 PROFILE_POINTS = 401
 PLAN = "resolve_plan.json"
@@ -87,6 +100,49 @@ def resolve_values(fit: EffectFit, points: int = DEFAULT_POINTS) -> list[float]:
         if all(not math.isclose(x, y, rel_tol=1e-6) for y in out):
             out.append(x)
     return out
+
+
+def edge_extension(values_run: list[float], value: float, window: tuple[float, float],
+                   search_range: tuple[float, float]) -> Optional[float]:
+    """The DEM value to add when a refit lands at its emulator's edge, or None.
+
+    Parameters
+    ----------
+    values_run : list of float
+        The parameter values the emulator was built on (the null included), in the effect's unit.
+    value : float
+        The refit's value (the profile's minimum), same unit.
+    window : (float, float)
+        The refit's window: the emulator's range (the values run extended by
+        :data:`EXTRAPOLATION_SHARE` of their span) cut to the search range.
+    search_range : (float, float)
+        The effect's search range.
+
+    Returns
+    -------
+    float or None
+        One span of the values run (times :data:`EXTEND_SHARE`) beyond the furthest value on the
+        side where the refit stopped, clipped to the search range; None when the refit is inside
+        its window (not within :data:`EDGE_SHARE` of an end), when the end it stopped at is the
+        search range's own (nothing beyond to run), or when the value would repeat one run.
+    """
+    xs = np.asarray(values_run, dtype=float)
+    lo, hi = window
+    s_lo, s_hi = search_range
+    span = float(np.ptp(xs)) if xs.size else 0.0
+    if span <= 0.0 or not (hi > lo):
+        return None
+    tol = EDGE_SHARE * (hi - lo)
+    em_lo = float(xs.min()) - EXTRAPOLATION_SHARE * span
+    em_hi = float(xs.max()) + EXTRAPOLATION_SHARE * span
+    new = None
+    if hi - value < tol and em_hi < s_hi - 1e-12:  # stopped at the emulator's upper end, not the search range's
+        new = min(float(xs.max()) + EXTEND_SHARE * span, s_hi)
+    elif value - lo < tol and em_lo > s_lo + 1e-12:
+        new = max(float(xs.min()) - EXTEND_SHARE * span, s_lo)
+    if new is None or any(math.isclose(new, float(x), rel_tol=1e-6, abs_tol=1e-12) for x in xs):
+        return None
+    return float(new)
 
 
 @dataclass
@@ -121,9 +177,10 @@ def _sweep_plans(d: Diagnosis, runs: list[PlannedRun], n_procs: int):
     return plans
 
 
-def _write_plan(out: Path, d: Diagnosis, runs: list[PlannedRun], points: int, top: int) -> None:
+def _write_plan(out: Path, d: Diagnosis, runs: list[PlannedRun], points: int, top: int,
+                extended: Optional[list] = None) -> None:
     out.mkdir(parents=True, exist_ok=True)
-    data = {"screening_verdict": d.verdict, "points": points, "top": top,
+    data = {"screening_verdict": d.verdict, "points": points, "top": top, "extended": extended or [],
             "runs": [{"effect": r.effect, "value": r.value, "op": r.op, "run_id": r.run_id,
                       "directory": f"op{r.op}/runs/{r.run_id}"} for r in runs]}
     (out / PLAN).write_text(json.dumps(data, indent=2, default=str) + "\n")
@@ -132,14 +189,15 @@ def _write_plan(out: Path, d: Diagnosis, runs: list[PlannedRun], points: int, to
 def run_resolve(d: Diagnosis, out: Path, *, profile, jobs: int = 1, n_procs: int = 1, top: int = DEFAULT_TOP,
                 points: int = DEFAULT_POINTS, emit_only: bool = False, overwrite: bool = False,
                 say: Callable[[str], None] = lambda s: None) -> Optional[dict]:
-    """Plan, run (or with ``emit_only`` write the jobs of) the DEM runs, then resolve.
+    """Plan, run (or with ``emit_only`` write the jobs of) the DEM runs, then resolve; a refit
+    at its emulator's edge gets one more DEM value beyond it (:func:`edge_extension`, at most
+    :data:`EXTEND_ROUNDS` round) and the stage is refitted.
 
     ``out`` is the resolve folder (``OUT/resolve``): one sweep folder per operating point
-    (``op<i>/``) and ``resolve_plan.json``.  Returns the resolve result, or None when only the
-    jobs were written.
+    (``op<i>/``) and ``resolve_plan.json``.  Returns the resolve result (``extended``: the
+    values added at an edge), or None when only the jobs were written.
     """
-    from chutecli.calibrate.parallel import Cancel, run_parallel
-    from chutecli.calibrate.sweep import _run_dem, emit_jobs, write_plan
+    from chutecli.calibrate.sweep import emit_jobs
 
     if not d.significant:
         return {"verdict": d.verdict, "screening_verdict": d.verdict, "candidates": [],
@@ -156,16 +214,50 @@ def run_resolve(d: Diagnosis, out: Path, *, profile, jobs: int = 1, n_procs: int
             files = emit_jobs(plan, out / f"op{i}", overwrite=overwrite)
             say(f"wrote {files['commands']} and {files['slurm']}; run them, then: chute diagnose ... --resolve --collect")
         return None
-    # every run of every operating point at once, ``jobs`` at a time
-    from chutecli.calibrate.sweep import _prepare
+    _execute(d, out, runs, runs, profile, jobs, n_procs, say, prepare=True, overwrite=overwrite)
+    result = collect_resolve(d, out)
+    extended: list[dict] = []
+    for round_ in range(1, EXTEND_ROUNDS + 1):
+        wanted = result.get("edge_extension") or []
+        if not wanted:
+            break
+        new = []
+        for w in wanted:
+            w["round"] = round_
+            k = 1 + sum(1 for r in runs if r.effect == w["effect"] and r.op == d.ops[0].index)
+            for op in d.ops:
+                new.append(PlannedRun(w["effect"], w["value"], op.index, f"{w['effect']}_{k}",
+                                      EFFECTS[w["effect"]].dem(op.case, w["value"])))
+            say(f"{w['effect']}: the DEM fit stopped at its emulator's edge ({w['fit']:.4g}); "
+                f"one more DEM value at {w['value']:.4g}")
+        runs = runs + new
+        extended += wanted
+        _write_plan(out, d, runs, points, top, extended)
+        _execute(d, out, runs, new, profile, jobs, n_procs, say, prepare=False, overwrite=overwrite)
+        result = collect_resolve(d, out)
+    result["extended"] = extended
+    return result
 
+
+def _execute(d: Diagnosis, out: Path, runs: list[PlannedRun], to_run: list[PlannedRun], profile, jobs: int,
+             n_procs: int, say: Callable[[str], None], *, prepare: bool, overwrite: bool) -> None:
+    """Write every planned run's case (``runs``) into its operating point's sweep folder and run
+    ``to_run`` of them, ``jobs`` at a time; ``prepare`` clears the folders first (the first round),
+    otherwise the runs already made stay (an edge extension adds to them)."""
+    from chutecli.calibrate.parallel import Cancel, run_parallel
+    from chutecli.calibrate.sweep import _prepare, _run_dem, write_plan
+
+    plans = _sweep_plans(d, runs, n_procs)
+    wanted = {(r.op, r.run_id) for r in to_run}
     work = []
     for i, plan in plans.items():
         folder = out / f"op{i}"
-        _prepare(folder, overwrite)
+        if prepare:
+            _prepare(folder, overwrite)
         write_plan(plan, folder)
         (folder / "runs").mkdir(exist_ok=True)
-        work += [(str(folder / "cases" / f"{r.id}.yaml"), str(folder / "runs" / r.id)) for r in plan.runs]
+        work += [(str(folder / "cases" / f"{r.id}.yaml"), str(folder / "runs" / r.id)) for r in plan.runs
+                 if (i, r.id) in wanted]
     cancel = Cancel()
 
     def one(a):
@@ -179,7 +271,6 @@ def run_resolve(d: Diagnosis, out: Path, *, profile, jobs: int = 1, n_procs: int
     for (case_path, run_dir), e in zip(work, errors):
         if e:
             say(f"{run_dir} failed: {e}")
-    return collect_resolve(d, out)
 
 
 # ------------------------------------------------------------------------ emulator
@@ -334,7 +425,7 @@ def _fit_on_emulator(d: Diagnosis, effect: str, em: Emulator, mask: np.ndarray, 
     prior = prior_for(EFFECTS[effect], d.ops[0].case)
     ev = log_evidence(list(zip(grid.tolist(), chi2.tolist())), prior, (lo, hi))
     plo, phi = fit.physical_range
-    at_edge = (x_hat - lo < 0.01 * (hi - lo)) or (hi - x_hat < 0.01 * (hi - lo))
+    at_edge = (x_hat - lo < EDGE_SHARE * (hi - lo)) or (hi - x_hat < EDGE_SHARE * (hi - lo))
     why = []
     if not p < ALPHA / max(len(d.fits), 1):
         why.append(f"no significant improvement on DEM (p = {p:.3g})")
@@ -446,11 +537,22 @@ def collect_resolve(d: Diagnosis, out: Path) -> dict:
         prediction = np.where(mask, chosen["_prediction"], np.nan)
     for f in fits.values():
         f.pop("_prediction")
+    edge = []
+    for e, f in fits.items():
+        x = edge_extension(f["values_run"], f["value"], tuple(f["range"]), d.fits[e].search_range)
+        if x is not None:
+            edge.append({"effect": e, "value": x, "fit": f["value"]})
+    rounds = max((int(w.get("round", 1)) for w in plan.get("extended") or []), default=0)
+    if edge and rounds >= EXTEND_ROUNDS:
+        notes += [f"{w['effect']}: the DEM fit still stops at its emulator's edge ({w['fit']:.4g}) after "
+                  f"{rounds} extension round(s); not extended again (cap: {EXTEND_ROUNDS})" for w in edge]
+        edge = []
     return {
         "verdict": ruling.verdict, "verdict_reason": ruling.reason, "screening_verdict": d.verdict,
         "indistinguishable": ruling.groups, "separating_measurement": separating,
         "probabilities": probabilities, "candidates": list(fits.values()), "bins": int(mask.sum()),
-        "chi2_baseline": chi2_null, "notes": notes, "folder": str(out),
+        "chi2_baseline": chi2_null, "notes": notes, "folder": str(out), "edge_extension": edge,
+        "extended": plan.get("extended", []),
         "_prediction": prediction,
     }
 
@@ -467,6 +569,13 @@ def summary_lines(r: dict) -> list[str]:
                      f"{len(c['values_run'])} runs; 95 % of the {c['shown_name']} {lo:.4g}-{hi:.4g}; chi2 {c['chi2_baseline']:.1f} -> {c['chi2']:.1f}, "
                      f"delta BIC {c['delta_bic']:+.1f}, held-out {c['heldout_rmse_before']:.2f} -> {c['heldout_rmse_after']:.2f}, "
                      f"posterior {c['probability']:.2g}{'' if c['accepted'] else '; ' + '; '.join(c['rejected_because'])})")
+    for w in r.get("extended") or []:
+        lines.append(f"  {w['effect'].replace('_', ' ')}: its DEM fit stopped at the emulator's edge ({w['fit']:.4g}); "
+                     f"one more DEM value run at {w['value']:.4g} and the stage refitted.")
+    for w in r.get("edge_extension") or []:
+        lines.append(f"  {w['effect'].replace('_', ' ')}: its DEM fit stops at the emulator's edge ({w['fit']:.4g}); "
+                     f"one more DEM value at {w['value']:.4g} would extend it (not run: chute diagnose --resolve "
+                     f"without --collect runs it).")
     if r.get("separating_measurement"):
         s = r["separating_measurement"]
         lines.append(f"  A measurement that would separate them (from the DEM responses): {s['measurement']} "

@@ -59,7 +59,15 @@ def test_concealed_drag_is_named_and_recovered(runs, tmp_path):
     assert r["screening_verdict"] in ("air_drag", "ambiguous")
     dem = {c["effect"]: c for c in r["candidates"]}
     assert set(dem) == {"air_drag", "wall_friction"}
-    assert all(len(c["values_run"]) == 2 and c["emulator"] == "linear" for c in dem.values())
+    # the null and one value each, plus one value beyond the edge for a refit that stopped at
+    # its emulator's edge (at most one round: resolve.EXTEND_ROUNDS)
+    extended = {w["effect"]: w for w in r["extended"]}
+    for e, c in dem.items():
+        assert len(c["values_run"]) == (3 if e in extended else 2), c["values_run"]
+        assert c["emulator"] == ("quadratic" if e in extended else "linear")
+        if e in extended:
+            assert extended[e]["value"] in c["values_run"]
+    assert r["edge_extension"] == []  # nothing left to extend after the round
     lo, hi = dem["air_drag"]["interval"]
     assert lo <= 2.0 <= hi or 2.0 / 1.25 <= dem["air_drag"]["value"] <= 2.0 * 1.25
     assert dem["air_drag"]["chi2"] < dem["air_drag"]["chi2_baseline"]
@@ -101,8 +109,13 @@ def test_concealed_drag_is_named_and_recovered(runs, tmp_path):
     assert (emitted / "resolve" / "op0" / "slurm_array.sh").is_file()
     shutil.copytree(tmp_path / "d" / "resolve" / "op0" / "runs", emitted / "resolve" / "op0" / "runs")
     collected = _diagnose(drag, base, tmp_path / "e", *RESOLVE[:-2], "--collect")
-    assert collected["resolve"]["verdict"] == r["verdict"]
-    assert collected["resolve"]["candidates"] == r["candidates"]
+    if not r["extended"]:
+        assert collected["resolve"]["verdict"] == r["verdict"]
+        assert collected["resolve"]["candidates"] == r["candidates"]
+        assert collected["resolve"]["edge_extension"] == []
+    else:  # the cluster's jobs had no extension: --collect names the value the local run added
+        assert [(w["effect"], w["value"]) for w in collected["resolve"]["edge_extension"]] == [
+            (w["effect"], w["value"]) for w in r["extended"]]
 
 
 def test_null_recording_gives_none(runs, tmp_path):
