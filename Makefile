@@ -7,7 +7,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 OUT    ?= out
 
-.PHONY: setup system-deps demo test slow bench bench-dem paper-dem clean
+.PHONY: setup system-deps demo test slow bench bench-dem bench-diagnose paper-dem clean
 
 setup: $(STAMP) system-deps
 
@@ -56,6 +56,12 @@ bench: setup
 # DEM figures alone (issue 11's "Must show"; about 10 min on an idle 2-core machine).
 bench-dem: setup
 	$(BIN)/python benchmarks/dem_bench.py
+
+# chute diagnose alone (issue 10's "Must show"): the analytic screening on Table 2 (seconds) and
+# --resolve on the two smoke operating points (4 DEM runs, then the resolve stage at its default
+# --resolve-top 3 --resolve-points 2, --jobs 2; goal <= 15 min on 2 cores). Prints wall and CPU times.
+bench-diagnose: setup
+	$(BIN)/python benchmarks/diagnose_bench.py --only screening resolve
 
 # The paper's DEM runs at full scale (tens of minutes each); tables land in cases/dem/results/.
 paper-dem: setup

@@ -8,7 +8,12 @@
 3. ``--resolve`` on the two smoke operating points (5 and 10 t/h) diagnosed together: a
    baseline and a drag recording per point, then `chute diagnose A B --dem BA --dem BB
    --resolve --jobs 2` (default: the best three candidates at two DEM values each, for both
-   points: 12 DEM runs; issue 10's goal: <= 15 min on 2 cores).
+   points: 12 DEM runs, plus one per candidate and point whose DEM fit stops at its emulator's
+   edge; issue 10's goal: <= 15 min on 2 cores).
+
+``make bench-diagnose`` prints 1 and 3 alone (``--only screening resolve``); ``make bench`` all three.
+Wall times measure the machine's load as much as the work: the CPU times (this process's for the
+screening, every child's - LIGGGHTS included - for the DEM) and the load average are printed beside.
 """
 
 from __future__ import annotations
@@ -31,13 +36,14 @@ def screening_time(repeats: int = 3) -> tuple[float, str, int]:
 
     cases = [load_case(ROOT / "cases" / f) for f in ("uow_hood_2mps_5tph.yaml", "uow_hood_2mps_28tph.yaml")]
     recs = [load_recordings(c) for c in cases]
-    best, verdict, evaluations = float("inf"), "", 0
+    best, verdict, cpu = float("inf"), "", float("inf")
     for _ in range(repeats):
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.process_time()
         d = diagnose(operating_points(cases, recs, [None, None]))
         best = min(best, time.perf_counter() - t)
+        cpu = min(cpu, time.process_time() - c)
         verdict = d.verdict
-    return best, verdict, evaluations
+    return best, verdict, cpu
 
 
 def _children_cpu_s() -> float:
@@ -103,6 +109,8 @@ def resolve_two_points(jobs: int = 2) -> dict:
     times["chute diagnose --resolve (screening + DEM stage)"] = _timed(
         cmd + ["--out", str(out / "diagnosis"), "--resolve", "--jobs", str(jobs)])
     times["... its CPU time (all processes; / 2 = the wall time on 2 idle cores at best)"] = LAST_CPU_S[0]
+    times["whole --resolve benchmark (4 DEM runs + diagnose), wall"] = time.perf_counter() - t
+    times["... CPU"] = _children_cpu_s() - c
     import os
 
     times["load average (1 min) at the end"] = f"{os.getloadavg()[0]:.1f} on {os.cpu_count()} cores"
@@ -111,8 +119,19 @@ def resolve_two_points(jobs: int = 2) -> dict:
     d = json.loads((out / "diagnosis" / "diagnosis.json").read_text())
     times["verdict (resolve; screening)"] = f"{d['verdict']}; {(d.get('resolve') or {}).get('screening_verdict')}"
     times["screening_s (inside diagnose)"] = d["screening_s"]
-    times["DEM runs of the resolve stage"] = len((d.get("resolve") or {}).get("candidates") or []) and sum(
-        len(c["values_run"]) - 1 for c in d["resolve"]["candidates"]) * 2
+    r = d.get("resolve") or {}
+    plan = json.loads((out / "diagnosis" / "resolve" / "resolve_plan.json").read_text())
+    times["DEM runs of the resolve stage (planned, with any added at an edge)"] = len(plan["runs"])
+    times["... used by the refit (both operating points complete)"] = sum(
+        len(c["values_run"]) - 1 for c in r.get("candidates") or []) * 2
+    for note in r.get("notes") or []:
+        times[f"    note {len([k for k in times if k.strip().startswith('note')]) + 1}"] = note
+    times["... of them added at an emulator's edge"] = len(r.get("extended") or []) * 2
+    for c in r.get("candidates") or []:
+        lo, hi = c["interval"]
+        times[f"    {c['effect']}"] = (f"DEM value {c['value']:.4g} (95 % {lo:.4g}-{hi:.4g}; screening "
+                                      f"{c['screening_value']:.4g}), values run {[round(v, 4) for v in c['values_run']]}, "
+                                      f"{'accepted' if c['accepted'] else 'rejected: ' + '; '.join(c['rejected_because'])}")
     return times
 
 
@@ -123,9 +142,13 @@ def main(argv=None) -> None:
     ap.add_argument("--only", choices=["screening", "confirm", "resolve"], nargs="+",
                     default=["screening", "confirm", "resolve"])
     args = ap.parse_args(argv)
+    import os
+
+    print(f"  load average (1 min) at the start: {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
     if "screening" in args.only:
-        t, verdict, _ = screening_time()
-        print(f"  analytic screening, Table 2 (2 operating points, 18 bins, 6 effects): {t:.1f} s (verdict {verdict})")
+        t, verdict, cpu = screening_time()
+        print(f"  analytic screening, Table 2 (2 operating points, 18 bins, 6 effects): {t:.1f} s wall, "
+              f"{cpu:.1f} s CPU, best of 3 (verdict {verdict})")
     if "confirm" in args.only:
         for k, v in full_with_dem().items():
             print(f"  {k}: {v:.1f} s" if isinstance(v, float) else f"  {k}: {v}")
