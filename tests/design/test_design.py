@@ -102,3 +102,50 @@ def test_a_brief_without_design_section_is_refused(tmp_path):
     assert result.exit_code == 2
     assert "design: missing" in result.output
     assert not (tmp_path / "out").exists()
+
+
+def test_the_hood_end_angle_is_searched_between_its_bounds(monkeypatch, tmp_path):
+    """design.hood.theta_end_max_deg lets chute choose the hood's end angle with the spoon, between
+    theta_end_deg and it in HOOD_END_STEP_DEG steps (docs/design.md).  Every design the spoon stage
+    evaluates is recorded: a search that ignored the bound would evaluate only the fixed end (one end
+    angle); one that overran it would evaluate an end outside [10, 25] deg.  The design returned ends
+    at an angle that was evaluated, on the step grid, inside the bounds; exact, no tolerance."""
+    from chutecli.design import search
+
+    data = small_brief()
+    data["design"]["hood"] = {**data["design"]["hood"], "theta_end_deg": 10.0, "theta_end_max_deg": 25.0}
+    del data["hood"], data["spoon"]  # no given geometry: its own end (0 deg) would be evaluated beside the design
+    path = tmp_path / "brief.yaml"
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    brief = load_case(path, check_recordings=False)
+    ends = []
+    real = search.evaluate
+
+    def recording(case, hood, spoon, *args, **kwargs):
+        if hood is not None and spoon is not None:
+            ends.append(hood.theta_end_deg)
+        return real(case, hood, spoon, *args, **kwargs)
+
+    monkeypatch.setattr(search, "evaluate", recording)
+    result = search.design_transfer(brief)
+    tried = set(ends)
+    assert len(tried) > 1, f"the spoon stage tried only the hood end {tried}: theta_end_max_deg ignored"
+    assert min(tried) >= 10.0 and max(tried) <= 25.0, sorted(tried)
+    assert all((e / search.HOOD_END_STEP_DEG).is_integer() for e in tried), sorted(tried)
+    end = result.chosen.hood.theta_end_deg
+    assert end in tried and 10.0 <= end <= 25.0
+    assert len(result.stage_x["spoon"]) == 5  # the end angle is the spoon stage's fifth variable
+
+
+def test_a_fixed_hood_end_angle_is_kept(tmp_path):
+    """Without theta_end_max_deg the hood ends where design.hood.theta_end_deg says (the counterpart of the
+    test above: the end angle is a variable only when the brief makes it one)."""
+    from chutecli.design import search
+
+    data = small_brief()
+    data["design"]["hood"] = {**data["design"]["hood"], "theta_end_deg": 10.0}
+    path = tmp_path / "brief.yaml"
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    result = search.design_transfer(load_case(path, check_recordings=False))
+    assert result.chosen.hood.theta_end_deg == 10.0
+    assert len(result.stage_x["spoon"]) == 4
