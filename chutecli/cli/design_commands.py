@@ -79,7 +79,10 @@ def design(case: Path, out: Path, verify_dem: bool, n_procs: int, liggghts: str 
     if verified is not None:
         for row in verified.to_dict("records"):
             click.echo(f"  DEM at {row['belt_speed_mps']:g} m/s, {row['feed_rate_tph']:g} t/h (k = {row['coarse_graining']:g}): "
-                       f"spoon exit {row['dem_exit_mps']:.2f} ± {row['dem_exit_half_interval_mps']:.2f} m/s against "
+                       f"spoon exit {row['dem_exit_mps']:.2f} ± {row['dem_exit_half_interval_mps']:.2f} m/s "
+                       f"({row['samples']:.0f} samples, {row['dem_exit_interval']}"
+                       + (f", {row['dem_exit_batches']:.0f} batches, {row['dem_exit_effective_samples']:.0f} effective"
+                          if row['dem_exit_interval'] == "batch means" else "") + ") against "
                        f"Roberts {row['roberts_exit_mps']:.2f}; belt speed rule "
                        f"{'ok' if row['dem_exit_vs_belt_speed_ok'] else 'BROKEN'}, "
                        f"{'no stall' if row['dem_no_stall'] else 'STALL'}, "
@@ -105,13 +108,17 @@ def _verify(result, folder: Path, profile):
     def run(case, directory):
         run_dem(case, directory, profile)
         try:
-            reduced = reduce_run(directory)
+            reduced = reduce_run(directory, keep_samples=True)
         except EngineError as exc:
             # a short verification run may not level off by the reduction's test: read its second half,
             # as `chute dem analyse --steady-from` would (the tables' summary.json carries the warning)
             click.echo(f"warning: {exc}; reading from {case.dem.duration_s / 2:g} s instead", err=True)
-            reduced = reduce_run(directory, steady_from_s=case.dem.duration_s / 2)
+            reduced = reduce_run(directory, steady_from_s=case.dem.duration_s / 2, keep_samples=True)
         write_dem_outputs(reduced)
+        spoon = reduced.layer_samples.get("spoon")
+        if spoon is not None:  # the exit bin's interval is read from them (batch means); kept beside the tables
+            write_csv(directory / "spoon_layer_samples.csv", spoon)
+        return spoon
 
     table = verify_with_dem(result, folder, run, read_dem_results, say=lambda s: click.echo(s, err=True))
     write_csv(folder / "dem_checks.csv", table)

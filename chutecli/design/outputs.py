@@ -51,6 +51,22 @@ def _set_in_section(text: str, section: str, key: str, value: float, comment: st
     return "\n".join(out) + "\n"
 
 
+def _put_in_section(text: str, section: str, key: str, value: float, comment: str) -> str:
+    """As :func:`_set_in_section`, adding the key under the section's header when it is not there
+    (and the section at the end when it is missing)."""
+    lines = text.splitlines()
+    header = next((i for i, line in enumerate(lines) if (m := _TOP_KEY.match(line)) and m.group(1) == section), None)
+    if header is None:
+        return text.rstrip("\n") + f"\n{section}:\n  {key}: {_fmt(value)}    # {comment}\n"
+    end = next((i for i in range(header + 1, len(lines)) if _TOP_KEY.match(lines[i])), len(lines))
+    if any(re.match(rf"^  {key}:", line) for line in lines[header + 1:end]):
+        return _set_in_section(text, section, key, value, comment)
+    if lines[header].rstrip().endswith("{}") or "{" in lines[header]:  # a flow-style section: not edited
+        return text
+    lines.insert(header + 1, f"  {key}: {_fmt(value)}    # {comment}")
+    return "\n".join(lines) + "\n"
+
+
 def design_point(result: DesignResult):
     """The operating point the designed file is written at: the envelope's top belt speed and feed rate."""
     return max(result.chosen.points, key=lambda p: (p.belt_speed_mps, p.feed_rate_tph))
@@ -88,6 +104,10 @@ def designed_case_text(result: DesignResult) -> str:
     text = _set_in_section(text, "feed_conveyor", "feed_rate_tph", top.feed_rate_tph, why)
     text = _set_in_section(text, "receiving_conveyor", "belt_speed_mps", top.receiving_speed_mps,
                            "at the envelope's top point")
+    mu = brief.chute_flow.equivalent_friction
+    if mu is not None:  # the model the design was searched on (after --verify-dem's revision: DEM's fitted friction)
+        text = _put_in_section(text, "chute_flow", "equivalent_friction", mu,
+                               "the constant equivalent friction the design was searched on")
     feasible = "every rule kept at every operating point" if e.feasible else \
         "INFEASIBLE - best compromise; broken: " + "; ".join(e.shortfalls())
     points = ", ".join(p.label for p in e.points)

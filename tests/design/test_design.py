@@ -149,3 +149,22 @@ def test_a_fixed_hood_end_angle_is_kept(tmp_path):
     result = search.design_transfer(load_case(path, check_recordings=False))
     assert result.chosen.hood.theta_end_deg == 10.0
     assert len(result.stage_x["spoon"]) == 4
+
+
+def test_a_design_searched_on_a_fitted_friction_writes_it_into_the_designed_file(tmp_path):
+    """--verify-dem's revision searches again with Roberts on a constant equivalent friction fitted to DEM
+    (chutecli/design/verify.py, revised_brief); the revised designed.yaml must carry that friction, or
+    `chute flow` on it predicts a different transfer from the one designed (the first revised run's file
+    had dropped it).  Exact: the value read back is the value searched on."""
+    from chutecli.design.outputs import designed_case_text
+    from chutecli.design.search import design_transfer
+    from chutecli.design.verify import Revision, revised_brief
+
+    path = tmp_path / "brief.yaml"
+    path.write_text(yaml.safe_dump(small_brief(), sort_keys=False))
+    brief = load_case(path, check_recordings=False)
+    rev = Revision(["3 m/s, 5 t/h"], [-0.2], [0.1], 0.3286535, [2.95])
+    result = design_transfer(revised_brief(brief, rev))
+    written = tmp_path / "designed.yaml"
+    written.write_text(designed_case_text(result))
+    assert load_case(written, check_recordings=False).chute_flow.equivalent_friction == pytest.approx(0.3286535, rel=1e-6)
