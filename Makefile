@@ -7,7 +7,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 OUT    ?= out
 
-.PHONY: setup system-deps demo test slow bench bench-dem bench-diagnose paper-dem clean
+.PHONY: setup system-deps demo test slow bench bench-dem bench-diagnose bench-calibration paper-dem clean
 
 setup: $(STAMP) system-deps
 
@@ -62,6 +62,11 @@ bench-dem: setup
 # --resolve-top 3 --resolve-points 2, --jobs 2; goal <= 15 min on 2 cores). Prints wall and CPU times.
 bench-diagnose: setup
 	$(BIN)/python benchmarks/diagnose_bench.py --only screening resolve
+
+# One default calibration of the rolling friction, slump and hopper, on 2 cores (issue 14's
+# "Must show"; nothing cached; about 5 min on an idle 2-core machine).
+bench-calibration: setup
+	$(BIN)/python benchmarks/calibration_recovery.py --bench
 
 # The paper's DEM runs at full scale (tens of minutes each); tables land in cases/dem/results/.
 paper-dem: setup

@@ -15,6 +15,7 @@ Pass criteria (issue 14): every truth inside its stated 95 % interval, and withi
 
     .venv/bin/python benchmarks/calibration_recovery.py [--tests slump,hopper] [--jobs 2] [--out out/recovery]
         [--again slump:0.4=80000027,81000031]    # the same truth measured again on fresh seeds
+        [--reanalyse]                            # the runs already in OUT analysed again
     .venv/bin/python benchmarks/calibration_recovery.py --bench   # only time one calibration per test
 
 writes ``OUT/recovery.json`` (and each calibration's folder); the recorded result is
@@ -68,9 +69,11 @@ def make_truth(test: str, truth: float, seed: int, folder: Path, profile: Engine
 
 
 def recover(test: str, out: Path, jobs: int, profile: EngineProfile, truths=TRUTHS,
-            extra: tuple[tuple[float, int], ...] = ()) -> list[dict]:
+            extra: tuple[tuple[float, int], ...] = (), reanalyse: bool = False) -> list[dict]:
     """Calibrate against each truth (its seed from TRUTH_SEEDS) and the ``extra`` truths
-    (value, seed): further measurements at a known value on fresh seeds."""
+    (value, seed): further measurements at a known value on fresh seeds.  ``reanalyse``:
+    analyse the runs already in ``out`` again (no engine run unless a confirming run's
+    value changed)."""
     rows = []
     case = load_case(CASES[test])
     planned = [(truth, seed, f"truth_{truth:g}") for truth, seed in zip(truths, TRUTH_SEEDS)]
@@ -81,7 +84,8 @@ def recover(test: str, out: Path, jobs: int, profile: EngineProfile, truths=TRUT
         t0 = time.monotonic()
         try:
             res = calibrate(case, test, measured, folder / "calibration", profile, parameter=PARAMETER, jobs=jobs,
-                            seeds=3, refine=2, cache=out / "cache", overwrite=True, say=lambda s: print(s, flush=True))
+                            seeds=3, refine=2, cache=out / "cache", overwrite=True, reanalyse=reanalyse,
+                            say=lambda s: print(s, flush=True))
         except CalibrationError as exc:
             rows.append({"test": test, "truth": truth, "truth_seed": seed, "error": str(exc)})
             continue
@@ -96,6 +100,8 @@ def recover(test: str, out: Path, jobs: int, profile: EngineProfile, truths=TRUT
             "smallest_resolvable_change": res.smallest_resolvable_change,
             "undetermined_stretches": res.unresolved,
             "identifiability": res.identifiability,
+            "consistency": res.consistency,
+            "flags": [f for f in res.flags if not f.startswith("run at ")],
             "confirm_average_error_pct": res.average_error_pct,
             "runs": len(res.runs) + (res.confirm is not None), "wall_time_s": time.monotonic() - t0,
         }
@@ -137,6 +143,9 @@ def main(argv=None) -> int:
     ap.add_argument("--again", action="append", default=[], metavar="TEST:VALUE=SEED[,SEED...]",
                     help="also calibrate against TEST's truth VALUE measured with these fresh seeds (repeatable), "
                          "e.g. slump:0.4=80000027,81000031")
+    ap.add_argument("--reanalyse", action="store_true",
+                    help="analyse the runs already in --out again (after a change of the analysis; no engine run "
+                         "unless a confirming run's value changed)")
     ap.add_argument("--bench", action="store_true",
                     help="only time one default calibration of each test, no cache (what make bench prints)")
     args = ap.parse_args(argv)
@@ -167,7 +176,7 @@ def main(argv=None) -> int:
     args.out.mkdir(parents=True, exist_ok=True)
     rows = []
     for test in args.tests.split(","):
-        rows += recover(test, args.out, args.jobs, profile, extra=tuple(extra.get(test, ())))
+        rows += recover(test, args.out, args.jobs, profile, extra=tuple(extra.get(test, ())), reanalyse=args.reanalyse)
         summary = {"parameter": PARAMETER, "span": SPAN, "tolerance": TOLERANCE, "truths": TRUTHS,
                    "command": "benchmarks/calibration_recovery.py " + " ".join(argv or sys.argv[1:]),
                    "results": rows,

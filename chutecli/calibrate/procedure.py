@@ -318,6 +318,44 @@ def combine_correlated(estimates: Sequence[float], sigmas: Sequence[float],
     return p, float(math.sqrt(max(float(w @ c @ w), 0.0)))
 
 
+def consistency(estimates: Sequence[float], covariance: np.ndarray) -> tuple[float, int, float]:
+    """Do estimates of one parameter agree within their covariance?
+
+    The chi-square of the estimates about their generalised least-squares mean,
+
+    .. math:: \\chi^2 = \\min_p (x - p\\,1)^T C^{-1} (x - p\\,1), \\quad \\nu = n - 1,
+
+    and its p-value (the probability of a chi-square this large or larger when every
+    estimate measures the same value with the stated covariance).
+
+    Parameters
+    ----------
+    estimates : the parameter each quantity gives [units of the parameter]
+    covariance : their n x n covariance [units squared]
+
+    Returns
+    -------
+    chi2 : the chi-square [-]
+    dof : its degrees of freedom, n - 1 [-]
+    p_value : [-]; 1 for a single estimate
+    """
+    from scipy.stats import chi2 as chi2_dist
+
+    x = np.asarray(estimates, dtype=float)
+    c = np.asarray(covariance, dtype=float)
+    if x.size == 0 or c.shape != (x.size, x.size):
+        raise ValueError("need n estimates and their n x n covariance")
+    if x.size == 1:
+        return 0.0, 0, 1.0
+    ci = np.linalg.pinv(c)
+    one = np.ones(x.size)
+    p = float(one @ ci @ x / (one @ ci @ one))
+    r = x - p
+    value = max(float(r @ ci @ r), 0.0)
+    dof = x.size - 1
+    return value, dof, float(chi2_dist.sf(value, dof))
+
+
 def replicate_means(parameters: Sequence[float], values: Sequence[Optional[float]]) -> tuple[
         list[float], list[float], list[int], float, int]:
     """Group runs by parameter value: the values, their means, counts, and the pooled
@@ -633,6 +671,7 @@ class CalibrationResult:
     overall: Optional[float] = None
     overall_uncertainty: Optional[float] = None
     unweighted_mean: Optional[float] = None
+    consistency: Optional[dict] = None  # chi2, dof, p_value of the quantities' estimates (consistency())
     interval: Optional[tuple[float, float]] = None  # CONFIDENCE interval of the overall value
     coverage: Optional[float] = None  # the factor k of the interval: overall ± k x uncertainty
     clipped: bool = False
@@ -694,6 +733,7 @@ class CalibrationResult:
                 "confidence": CONFIDENCE,
                 "coverage_factor": self.coverage,
                 "unweighted_mean": self.unweighted_mean,
+                "consistency": self.consistency,
                 "weighting": "inverse variance of each quantity's parameter estimate (measurement uncertainty and "
                              "run-to-run spread over the sensitivity); uncertainty with the quantities' shared "
                              "run-to-run covariance",
@@ -1032,6 +1072,7 @@ def _analyse(result: CalibrationResult, kind: FitKind) -> None:
     result.identifiability = resolvable_change(result.quantities)
     result.flags = [f for f in result.flags if not f.startswith(_OVERALL_FLAGS)]
     result.overall = result.overall_uncertainty = result.unweighted_mean = result.interval = result.coverage = None
+    result.consistency = None
     _combine_overall(result)
     _flag_unresolved(result)
 
@@ -1102,7 +1143,7 @@ def _segment_at(segments: list[dict], at: float) -> dict:
 
 
 _UNRESOLVED_FLAG = "identifiability: this test cannot determine"
-_OVERALL_FLAGS = ("no measured quantity determines", "the combined value", _UNRESOLVED_FLAG)
+_OVERALL_FLAGS = ("no measured quantity determines", "the combined value", "the quantities disagree", _UNRESOLVED_FLAG)
 
 
 def _combine_overall(result: CalibrationResult) -> None:
@@ -1126,6 +1167,13 @@ def _combine_overall(result: CalibrationResult) -> None:
     result.coverage = coverage_factor(min(q.spread_dof for q in used))
     result.interval = tuple(min(max(v, lo), hi) for v in (p - result.coverage * s, p + result.coverage * s))
     result.unweighted_mean = float(np.mean(estimates))
+    chi2, dof, p_value = consistency(estimates, covariance)
+    result.consistency = {"chi2": chi2, "dof": dof, "p_value": p_value}
+    if p_value < 1 - CONFIDENCE:
+        each = ", ".join(f"{q.quantity} -> {q.parameter:.3g} ± {q.parameter_uncertainty:.2g}" for q in used)
+        result.flags.append(f"the quantities disagree: {each} (chi-square {chi2:.1f} on {dof} degrees of freedom, "
+                            f"p = {p_value:.2g} < {1 - CONFIDENCE:g}); the interval assumes they measure one value "
+                            "- check the measurement whose estimate stands apart")
     if result.clipped:
         result.flags.append(f"the combined value {p:.3g} lies outside {lo:g}..{hi:g}: clipped")
 

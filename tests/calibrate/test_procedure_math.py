@@ -334,3 +334,27 @@ def test_parameter_uncertainty_covers_the_stretch_the_measurement_allows():
     # the stretch's half-width replaces σ/|slope|; the straight line's own error comes on top
     assert flat.parameter_uncertainty == pytest.approx(math.hypot(0.5 * (hi - lo), flat.interpolation_uncertainty), rel=1e-9)
     assert flat.parameter_uncertainty > 10 * 0.001 / 0.12
+
+
+def test_consistency_chi_square_of_agreeing_and_disagreeing_estimates():
+    """Three independent estimates with sigma 0.1: the chi-square about their mean is
+    sum ((x - mean) / sigma)^2 on 2 degrees of freedom; values one sigma apart agree
+    (p = exp(-chi2/2) for 2 dof), one standing 0.6 away (the hopper's angle of repose in the
+    recovery study, 1.09 against 0.40 and 0.47) does not."""
+    from chutecli.calibrate.procedure import consistency
+
+    cov = np.diag([0.1**2] * 3)
+    chi2, dof, p = consistency([0.4, 0.5, 0.45], cov)
+    assert dof == 2
+    assert chi2 == pytest.approx(((0.05 / 0.1) ** 2) * 2)
+    assert p == pytest.approx(math.exp(-chi2 / 2))
+    assert p > 0.05
+    chi2, _, p = consistency([0.4, 0.47, 1.09], cov)
+    assert p < 0.05
+    # an error shared by every estimate moves them together and leaves their disagreement as it was
+    shared = cov + 0.2**2 * np.ones((3, 3))
+    assert consistency([0.4, 0.5, 0.45], shared)[0] == pytest.approx(consistency([0.4, 0.5, 0.45], cov)[0])
+    # one estimate: nothing to disagree with
+    assert consistency([0.3], np.array([[0.01]])) == (0.0, 0, 1.0)
+    with pytest.raises(ValueError):
+        consistency([0.3, 0.4], np.eye(3))
