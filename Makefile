@@ -64,7 +64,7 @@ bench-diagnose: setup
 	$(BIN)/python benchmarks/diagnose_bench.py --only screening resolve
 
 # One default calibration of the rolling friction, slump and hopper, on 2 cores (issue 14's
-# "Must show"; nothing cached; 150 s of CPU, about 2-3 min on an idle 2-core machine).
+# "Must show"; nothing cached; 150 s of CPU: about 2-3 min on an idle 2-core machine, an estimate).
 bench-calibration: setup
 	$(BIN)/python benchmarks/calibration_recovery.py --bench
 
