@@ -18,6 +18,7 @@ wall time: on a shared machine the wall time measures the neighbours too):
 
 from __future__ import annotations
 
+import compileall
 import json
 import os
 import re
@@ -37,6 +38,8 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))  # run as a script (make bench-dem), its sibling benchmarks are imported as a package
 SMOKE = ROOT / "cases" / "smoke_hood.yaml"
 CHUTE = [sys.executable, "-m", "chutecli", "-q"]
+#: ``chute`` run in-process by benchmarks/chute_own_cpu.py, which records its own CPU apart from the engine's.
+CHUTE_OWN_CPU = [sys.executable, str(ROOT / "benchmarks" / "chute_own_cpu.py")]
 _THERMO = re.compile(r"^\s*(\d+)\s+([-+0-9.eE]+)\s+(\d+)\s+(?:[-+0-9.eE]+\s+){5}([-+0-9.eE]+)\s*$")
 
 
@@ -71,19 +74,36 @@ def case_variant(tmp: Path, **dem) -> Path:
     return path
 
 
-def particle_steps_per_s(screen: Path) -> float:
+def engine_clock(t: np.ndarray) -> np.ndarray:
+    """The thermo's time column [s] made cumulative over the deck's ``run`` commands.  LIGGGHTS restarts
+    it at every ``run`` (the transfer deck has two or three: ``run 1``, the contact window's ``run ... upto``
+    and the last), so its last value is the last run's alone; before this, ``particle_steps_per_s`` divided
+    the whole run's particle-timesteps by that (13.3 M on the smoke case, 2026-12-16: about 4 x too high) and
+    the steady cost came out negative.  It is rank 0's elapsed time (wall clock), not CPU time."""
+    c = t[:, 3]
+    step = np.diff(c, prepend=0.0)
+    step[step < 0] = c[step < 0]  # a restart: the new run's first value is its own time since it began
+    return np.cumsum(step)
+
+
+def particle_steps(screen: Path) -> float:
+    """Particle-timesteps of a run: each thermo interval's steps times its mean particle count."""
     t = thermo(screen)
-    steps = np.diff(t[:, 0])
-    atoms = 0.5 * (t[1:, 2] + t[:-1, 2])
-    cpu = t[-1, 3] - t[0, 3]
-    return float(np.sum(steps * atoms) / cpu)
+    return float(np.sum(np.diff(t[:, 0]) * 0.5 * (t[1:, 2] + t[:-1, 2])))
+
+
+def particle_steps_per_s(screen: Path) -> float:
+    """Particle-timesteps per second of the engine's own clock (:func:`engine_clock`: elapsed, rank 0)."""
+    t = thermo(screen)
+    return particle_steps(screen) / float(engine_clock(t)[-1])
 
 
 def steady_cost(screen: Path, t_from: float = 0.7) -> float:
-    """CPU seconds per simulated second over t >= t_from."""
+    """Engine seconds (rank 0's clock, :func:`engine_clock`) per simulated second over t >= t_from."""
     t = thermo(screen)
-    sel = t[t[:, 1] >= t_from]
-    return float((sel[-1, 3] - sel[0, 3]) / (sel[-1, 1] - sel[0, 1]))
+    clock = engine_clock(t)
+    sel = t[:, 1] >= t_from
+    return float((clock[sel][-1] - clock[sel][0]) / (t[sel, 1][-1] - t[sel, 1][0]))
 
 
 #: Interleaved repeats of each reading figure (chute's reader, then np.fromfile, and again).
@@ -190,10 +210,13 @@ def wrapper_pairs(tmp: Path, case: Path, pairs: int = WRAPPER_PAIRS) -> Path:
     subprocess.run(CHUTE + ["dem", "render", str(case), "--out", str(tmp / "hand_deck")], check=True,
                    stdout=subprocess.DEVNULL)
     rows = {"chute": [], "hand": []}
+    own = []  # chute's own CPU per run (RUSAGE_SELF of its process: start-up, imports, deck, reading the engine)
     for i in range(pairs):
         for who in (("chute", "hand") if i % 2 == 0 else ("hand", "chute")):
             if who == "chute":
-                wall = timed(CHUTE + ["dem", "run", str(case), "--out", str(tmp / f"w{i}"), "--no-analyse"])
+                wall = timed(CHUTE_OWN_CPU + [str(tmp / f"w{i}.cpu.json"), "-q", "dem", "run", str(case),
+                                              "--out", str(tmp / f"w{i}"), "--no-analyse"])
+                own.append(json.loads((tmp / f"w{i}.cpu.json").read_text())["self_s"])
             else:
                 shutil.copytree(tmp / "hand_deck", tmp / f"h{i}")
                 with open(tmp / f"h{i}" / "screen.log", "w") as screen:
@@ -209,6 +232,10 @@ def wrapper_pairs(tmp: Path, case: Path, pairs: int = WRAPPER_PAIRS) -> Path:
     print(f"  chute dem run --no-analyse: CPU {spread(c[:, 0])} s, wall {spread(c[:, 1])} s")
     print(f"  liggghts by hand:           CPU {spread(h[:, 0])} s, wall {spread(h[:, 1])} s")
     print(f"  ratio per pair (issue: <= 1.05): CPU {spread(c[:, 0] / h[:, 0])}, wall {spread(c[:, 1] / h[:, 1])}; {load()}")
+    print(f"  of chute's CPU, its own process (getrusage RUSAGE_SELF; the rest is the engine): {spread(own)} s")
+    per_cpu = [particle_steps(tmp / f"h{i}" / "screen.log") / h[i, 0] for i in range(pairs)]
+    print(f"  engine by hand, 1 process: {spread(np.array(per_cpu) / 1e6)} M particle-timesteps per CPU second "
+          f"({particle_steps(tmp / 'h0' / 'screen.log') / 1e6:.1f} M particle-timesteps a run)")
     return tmp / "w0"
 
 
@@ -257,6 +284,11 @@ def main() -> None:
     if engine is None:
         print("DEM benchmarks skipped: LIGGGHTS is not installed")
         return
+    # chute as pip installs it: its modules compiled to bytecode.  An editable install under
+    # PYTHONDONTWRITEBYTECODE=1 (this environment) otherwise compiles them on every command (~0.06 s of CPU).
+    compileall.compile_dir(str(ROOT / "chutecli"), quiet=1)
+    print(f"  chutecli compiled to bytecode first (compileall), as pip install does; "
+          f"PYTHONDONTWRITEBYTECODE={os.environ.get('PYTHONDONTWRITEBYTECODE', '')!r}")
     mpirun = shutil.which("mpirun")
     print(f"  start: {load()} (CPU time is the figure on a shared machine; wall time on a quiet one)")
     with tempfile.TemporaryDirectory() as tmpdir:
@@ -281,8 +313,9 @@ def main() -> None:
         if mpirun:
             timed(CHUTE + ["dem", "run", str(case), "--out", str(tmp / "np2"), "--np", "2", "--no-analyse"])
             rate2 = particle_steps_per_s(tmp / "np2" / "screen.log")
-            print(f"  smoke case: {rate1 / 1e6:.2f} M on 1 process, {rate2 / 1e6:.2f} M on 2 (x{rate2 / rate1:.2f}; "
-                  f"the thermo's wall clock of rank 0)")
+            print(f"  smoke case: {rate1 / 1e6:.2f} M on 1 process, {rate2 / 1e6:.2f} M on 2 (x{rate2 / rate1:.2f}) "
+                  f"particle-timesteps per second of the engine's elapsed clock (rank 0's thermo, summed over the "
+                  f"deck's runs)")
         from benchmarks.dem_engine_floor import main as floor_main
 
         floor_main(["--duration", "0.4", "--only", *ENGINE_VARIANTS, "--quiet"])

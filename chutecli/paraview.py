@@ -1,4 +1,4 @@
-"""The files a run leaves for ParaView: VTU datasets through meshio, gathered by ``.pvd`` collections.
+"""The files a run leaves for ParaView: VTU datasets, gathered by ``.pvd`` collections.
 
 * ``geometry.pvd`` + ``geometry/<surface>.vtu``: every surface of the model, one block each
   (written by :func:`chutecli.geometry.mesh.write_surfaces`).
@@ -7,7 +7,8 @@
   with named point data (:data:`PARTICLE_POINT_DATA`).
 
 A ``.pvd`` is ParaView's collection index, a few lines of XML naming VTU files (by time step
-or by part); meshio writes the datasets, this module only the index.  Whatever a ``.pvd``
+or by part).  meshio writes the particle datasets; the surfaces' are ASCII VTU written here
+(:func:`triangle_vtu_text`), so that rendering a deck does not import meshio.  Whatever a ``.pvd``
 names must be a plain relative path inside its folder: a collection that points elsewhere is
 refused, not followed.
 """
@@ -16,13 +17,15 @@ from __future__ import annotations
 
 import xml.etree.ElementTree as ET
 from pathlib import Path, PurePosixPath
-from typing import Mapping, Optional, Sequence
+from typing import TYPE_CHECKING, Mapping, Optional, Sequence
 
-import meshio
 import numpy as np
 
 from chutecli.errors import RunError
 from chutecli.io import atomic_write
+
+if TYPE_CHECKING:  # meshio is imported where it is used: 60 ms of CPU that chute dem run need not pay
+    import meshio
 
 __all__ = [
     "PARTICLES_DIR",
@@ -95,8 +98,43 @@ def read_pvd(path: str | Path) -> list[dict[str, object]]:
 PARTICLE_FLOAT = np.float32
 
 
+#: VTK's cell type of a triangle.
+VTK_TRIANGLE = 5
+#: VTK XML type names of the numpy dtypes a surface VTU holds.
+_VTK_TYPES = {"f8": "Float64", "f4": "Float32", "i8": "Int64", "i4": "Int32", "u1": "UInt8"}
+
+
+def _vtk_array(values: np.ndarray, name: Optional[str] = None) -> str:
+    """One ASCII ``<DataArray>``: floats as their shortest round-trip repr (exact), integers as integers."""
+    a = np.asarray(values)
+    comps = f' NumberOfComponents="{a.shape[1]}"' if a.ndim == 2 else ""  # none for one value a cell, as meshio writes
+    text = " ".join(map(repr if a.dtype.kind == "f" else str, a.ravel().tolist()))
+    named = f' Name="{name}"' if name else ""
+    return (f'<DataArray type="{_VTK_TYPES[a.dtype.str[1:]]}"{named}{comps} format="ascii">'
+            f"{text}</DataArray>\n")
+
+
+def triangle_vtu_text(points: np.ndarray, triangles: np.ndarray, cell_data: Mapping[str, np.ndarray]) -> str:
+    """An unstructured grid of triangles as ASCII VTU (VTK XML) text, without meshio: ``points`` (n, 3) [m],
+    ``triangles`` (m, 3) point indices, ``cell_data`` one array (m,) or (m, k) per name.  ParaView and
+    :func:`meshio.vtu.read` read it; every float is written exactly."""
+    points = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    triangles = np.asarray(triangles, dtype=np.int64).reshape(-1, 3)
+    m = len(triangles)
+    cells = (_vtk_array(triangles.ravel(), "connectivity")
+             + _vtk_array(np.arange(3, 3 * m + 1, 3, dtype=np.int64), "offsets")
+             + _vtk_array(np.full(m, VTK_TRIANGLE, dtype=np.uint8), "types"))
+    data = "".join(_vtk_array(np.asarray(v), k) for k, v in cell_data.items())
+    return ('<?xml version="1.0"?>\n<VTKFile type="UnstructuredGrid" version="0.1" byte_order="LittleEndian">\n'
+            f'<UnstructuredGrid>\n<Piece NumberOfPoints="{len(points)}" NumberOfCells="{m}">\n'
+            f"<Points>\n{_vtk_array(points)}</Points>\n<Cells>\n{cells}</Cells>\n<CellData>\n{data}</CellData>\n"
+            "</Piece>\n</UnstructuredGrid>\n</VTKFile>\n")
+
+
 def particle_grid(points: np.ndarray, point_data: Mapping[str, np.ndarray]) -> meshio.Mesh:
     """A point cloud (one VTK vertex per particle) with its named point data (floats as float32)."""
+    import meshio
+
     n = len(points)
     data = {k: (np.asarray(v, dtype=PARTICLE_FLOAT) if np.asarray(v).dtype.kind == "f" else np.asarray(v))
             for k, v in point_data.items()}
@@ -119,6 +157,8 @@ def write_particles(path: str | Path, frame, *, zone: Optional[np.ndarray] = Non
         data["zone"] = np.asarray(zone, dtype=np.int32)
     if layer is not None:
         data["layer"] = np.asarray(layer, dtype=np.int32)
+    import meshio
+
     grid = particle_grid(pts, data)
     return atomic_write(Path(path), lambda p: meshio.write(p, grid, file_format="vtu"))
 
@@ -131,6 +171,8 @@ def read_particles(path: str | Path) -> tuple[np.ndarray, dict[str, np.ndarray]]
     RunError
         The file is not a VTU point cloud meshio can read.
     """
+    import meshio
+
     path = Path(path)
     try:
         m = meshio.vtu.read(str(path))

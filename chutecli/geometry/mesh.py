@@ -6,10 +6,11 @@ the right-hand rule of the vertex order; the builders below take care to orient 
 (the DEM only needs them for side-dependent features, but the tests and ParaView use
 them, and a consistent orientation catches sign mistakes in the geometry).
 
-Files, all through meshio: STL (ASCII to nine significant digits for the engine, so that
-recorded runs repeat exactly; LIGGGHTS' ``fix mesh/surface file ...`` recomputes the normals
-from the vertex order; binary on request) and, for ParaView, one VTU per surface gathered by a ``.pvd`` collection that
-names them.
+Files: STL (ASCII to nine significant digits for the engine, so that recorded runs repeat
+exactly, written here in meshio's layout; LIGGGHTS' ``fix mesh/surface file ...`` recomputes the
+normals from the vertex order; binary on request, through meshio) and, for ParaView, one ASCII VTU
+per surface gathered by a ``.pvd`` collection that names them.  Writing a run's files imports no
+meshio (60 ms of CPU on every ``chute dem run``); reading them uses it.
 
 The strip builders work on polylines in the case's 2D (x, z) plane and extrude them
 across y, which is how every surface of a hood-and-spoon transfer is generated.
@@ -21,13 +22,15 @@ import math
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable, Mapping, Sequence
+from typing import TYPE_CHECKING, Callable, Mapping, Sequence
 
-import meshio
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from chutecli.io import atomic_write
+
+if TYPE_CHECKING:  # imported where used: meshio's import is 60 ms of CPU, and rendering a deck needs none of it
+    import meshio
 
 __all__ = [
     "TriMesh",
@@ -273,7 +276,7 @@ def merge(name: str, meshes: Sequence[TriMesh]) -> TriMesh:
 
 
 # ----------------------------------------------------------------------------
-# files (through meshio)
+# files
 # ----------------------------------------------------------------------------
 
 #: The run folders' STL files are ASCII with every coordinate rounded to STL_DIGITS significant
@@ -292,8 +295,27 @@ def _round_significant(x: NDArray[np.float64], digits: int) -> NDArray[np.float6
     return np.array([float(f"%.{digits}g" % v) for v in x.ravel()]).reshape(x.shape)
 
 
+#: One ASCII STL facet, as meshio 5.3's STL writer lays it out (``"{}".format`` of each float, which
+#: for a float64 is its shortest round-trip repr, as ``%r`` of a Python float).
+_STL_FACET = ("facet normal %r %r %r\n outer loop\n  vertex %r %r %r\n  vertex %r %r %r\n  vertex %r %r %r\n"
+              " endloop\nendfacet\n")
+
+
+def _ascii_stl_text(mesh: TriMesh, digits: int) -> str:
+    """The ASCII STL of ``mesh`` with every coordinate and normal to ``digits`` significant digits: the
+    bytes meshio's writer gives for :func:`_stl_mesh` (``tests/geometry/test_mesh.py`` compares them),
+    without importing meshio (60 ms of CPU on every ``chute dem run``) or formatting numpy scalars."""
+    spec = f"%.{digits}g"
+    vertices = [float(spec % v) for v in mesh.vertices.ravel().tolist()]
+    normals = [float(spec % v) for v in mesh.normals.ravel().tolist()]
+    facets = "".join(_STL_FACET % (*normals[3 * i:3 * i + 3], *vertices[9 * i:9 * i + 9]) for i in range(len(mesh)))
+    return "solid\n" + facets + "endsolid\n"
+
+
 def _stl_mesh(mesh: TriMesh, digits: int | None) -> meshio.Mesh:
     """One STL facet per triangle; the normals given, so a degenerate facet gets 0, not NaN."""
+    import meshio
+
     vertices = mesh.vertices if digits is None else _round_significant(mesh.vertices, digits)
     normals = mesh.normals if digits is None else _round_significant(mesh.normals, digits)
     return meshio.Mesh(vertices, [("triangle", np.arange(3 * len(mesh)).reshape(-1, 3))],
@@ -306,13 +328,20 @@ def write_stl(mesh: TriMesh, path: str | Path, *, binary: bool = STL_BINARY) -> 
     ``binary=True``."""
     if len(mesh) == 0:
         raise ValueError(f"mesh {mesh.name!r} is empty: an STL file needs at least one facet")
-    stl = _stl_mesh(mesh, None if binary else STL_DIGITS)
-    return atomic_write(Path(path), lambda p: meshio.write(p, stl, file_format="stl", binary=binary))
+    if not binary:
+        text = _ascii_stl_text(mesh, STL_DIGITS)
+        return atomic_write(Path(path), lambda p: p.write_text(text, encoding="ascii"))
+    import meshio
+
+    stl = _stl_mesh(mesh, None)
+    return atomic_write(Path(path), lambda p: meshio.write(p, stl, file_format="stl", binary=True))
 
 
 def read_stl(path: str | Path, name: str | None = None) -> TriMesh:
     """Read an STL file (binary or ASCII, one solid) through meshio; the mesh is named ``name``
     (default: the file's stem).  The facet normals in the file are ignored, as LIGGGHTS does."""
+    import meshio
+
     path = Path(path)
     try:
         # meshio sizes the file up as binary first: an ASCII file's first bytes overflow its count
@@ -324,13 +353,21 @@ def read_stl(path: str | Path, name: str | None = None) -> TriMesh:
     return TriMesh(name or path.stem, np.asarray(m.points, dtype=float)[tri])
 
 
+def _surface_arrays(mesh: TriMesh, surface_id: int) -> tuple[np.ndarray, np.ndarray, dict[str, np.ndarray]]:
+    """Shared corners once, the triangles as indices into them, and the cell data ``normal`` (unit facet
+    normal), ``area`` [m²] and ``surface_id``."""
+    points, inverse = np.unique(mesh.vertices, axis=0, return_inverse=True)
+    return points, inverse.reshape(-1, 3), {"normal": mesh.normals, "area": mesh.areas,
+                                            "surface_id": np.full(len(mesh), surface_id, dtype=np.int32)}
+
+
 def surface_grid(mesh: TriMesh, surface_id: int = 0) -> meshio.Mesh:
     """``mesh`` as a meshio unstructured grid: shared corners once, cell data ``normal``
     (unit facet normal), ``area`` [m²] and ``surface_id``."""
-    points, inverse = np.unique(mesh.vertices, axis=0, return_inverse=True)
-    return meshio.Mesh(points, [("triangle", inverse.reshape(-1, 3))],
-                       cell_data={"normal": [mesh.normals], "area": [mesh.areas],
-                                  "surface_id": [np.full(len(mesh), surface_id, dtype=np.int32)]})
+    import meshio
+
+    points, triangles, data = _surface_arrays(mesh, surface_id)
+    return meshio.Mesh(points, [("triangle", triangles)], cell_data={k: [v] for k, v in data.items()})
 
 
 def write_surfaces(meshes: Mapping[str, TriMesh], pvd_path: str | Path) -> Path:
@@ -340,7 +377,7 @@ def write_surfaces(meshes: Mapping[str, TriMesh], pvd_path: str | Path) -> Path:
     Cell data: ``normal``, ``area`` [m²] and ``surface_id`` (the mesh's place in the mapping,
     0, 1, ...; the ``.pvd`` gives each part its name).  Empty meshes are left out.
     """
-    from chutecli.paraview import write_pvd
+    from chutecli.paraview import triangle_vtu_text, write_pvd
 
     pvd_path = Path(pvd_path)
     folder = pvd_path.with_suffix("")
@@ -351,14 +388,16 @@ def write_surfaces(meshes: Mapping[str, TriMesh], pvd_path: str | Path) -> Path:
             raise ValueError(f"surface names must be one word of letters, digits and _, got {name!r}")
         if len(mesh) == 0:
             continue
-        grid = surface_grid(mesh, sid)
-        atomic_write(folder / f"{name}.vtu", lambda p, g=grid: meshio.write(p, g, file_format="vtu"))
+        text = triangle_vtu_text(*_surface_arrays(mesh, sid))
+        atomic_write(folder / f"{name}.vtu", lambda p, t=text: p.write_text(t, encoding="ascii"))
         parts.append({"part": sid, "name": name, "file": f"{folder.name}/{name}.vtu"})
     return write_pvd(pvd_path, parts)
 
 
 def read_surfaces(pvd_path: str | Path) -> dict[str, TriMesh]:
     """The meshes of a ``.pvd`` collection written by :func:`write_surfaces`, by name."""
+    import meshio
+
     from chutecli.paraview import read_pvd
 
     out = {}

@@ -51,7 +51,8 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import brentq
+
+from chutecli.physics.roots import brentq
 
 __all__ = [
     "BurdenProfile",

@@ -35,9 +35,8 @@ from __future__ import annotations
 import math
 from typing import Callable
 
-from scipy.optimize import brentq
-
 from chutecli.constants import AIR_DENSITY, AIR_VISCOSITY, G
+from chutecli.physics.roots import brentq
 
 __all__ = [
     "drag_coefficient_pettyjohn",

@@ -224,6 +224,25 @@ def test_ascii_stl_is_diffable_and_nine_digits(tmp_path):
     assert np.all(np.abs(back.triangles - m.triangles) <= 0.5e-8 * np.abs(m.triangles))
 
 
+@pytest.mark.parametrize("case", ["smoke_hood.yaml", "dem/bench_transfer_5mm_2tph.yaml", "uow_trajectory_5mps.yaml"])
+def test_ascii_stl_bytes_are_meshios(tmp_path, case):
+    """The ASCII STL is written without meshio (its import was 60 ms of every chute dem run): the same
+    bytes as meshio's writer on the same rounded mesh, for every mesh of a run's deck, and a degenerate facet."""
+    import meshio
+
+    from chutecli.dem.deck import render_deck
+    from chutecli.geometry.mesh import STL_DIGITS, _stl_mesh
+    from chutecli.spec.loader import load_case
+    from tests.conftest import CASES
+
+    meshes = dict(render_deck(load_case(CASES / case, check_recordings=False))[1])
+    meshes["degenerate"] = TriMesh("d", np.concatenate([UNIT, [[[0.0, 0, 0], [1, 0, 0], [2, 0, 0]]]]))
+    for name, m in meshes.items():
+        ours = write_stl(m, tmp_path / f"{name}.stl").read_bytes()
+        meshio.write(tmp_path / f"{name}.meshio.stl", _stl_mesh(m, STL_DIGITS), file_format="stl", binary=False)
+        assert ours == (tmp_path / f"{name}.meshio.stl").read_bytes(), name
+
+
 def test_degenerate_facet_gets_a_zero_normal_not_nan(tmp_path):
     tri = np.concatenate([UNIT, [[[0.0, 0, 0], [1, 0, 0], [2, 0, 0]]]])
     text = write_stl(TriMesh("d", tri), tmp_path / "d.stl", binary=False).read_text()
@@ -241,7 +260,7 @@ def test_stl_rejects_bad_input(tmp_path):
 
 
 def test_surfaces_collection_round_trip(tmp_path):
-    # VTU stores float64 (base64): corners come back exactly; the .pvd names every block
+    # the surfaces' VTU is ASCII with each float64's round-trip repr: corners come back exactly; the .pvd names every block
     from chutecli.paraview import read_pvd
 
     a = extrude_xz("a", np.array([[0.0, 0.0], [0.5, 0.0], [0.9, 0.1]]), 0.2)
@@ -269,3 +288,23 @@ def test_pvd_refuses_a_file_outside_its_folder(tmp_path):
     (tmp_path / "y.pvd").write_text("<html/>")
     with pytest.raises(ValueError, match="not a ParaView collection"):
         read_pvd(tmp_path / "y.pvd")
+
+
+def test_surface_vtu_holds_what_meshio_would_write(tmp_path):
+    """The surfaces' VTU is written without meshio (ASCII): read back, the points, triangles and the cell data
+    and their dtypes are meshio's grid of the same mesh exactly, for every surface of a transfer deck."""
+    from chutecli.dem.deck import render_deck
+    from chutecli.geometry.mesh import surface_grid
+    from chutecli.spec.loader import load_case
+    from tests.conftest import CASES
+
+    meshes = {k: v for k, v in render_deck(load_case(CASES / "dem" / "bench_transfer_5mm_2tph.yaml"))[1].items()
+              if k not in ("insert_face", "sink")}
+    write_surfaces(meshes, tmp_path / "geometry.pvd")
+    for sid, (name, m) in enumerate(meshes.items()):
+        ours, ref = meshio.read(tmp_path / "geometry" / f"{name}.vtu"), surface_grid(m, sid)
+        assert np.array_equal(ours.points, ref.points), name
+        assert np.array_equal(ours.get_cells_type("triangle"), ref.get_cells_type("triangle")), name
+        for key in ("normal", "area", "surface_id"):
+            assert ours.cell_data[key][0].dtype == ref.cell_data[key][0].dtype, (name, key)
+            assert np.array_equal(ours.cell_data[key][0], ref.cell_data[key][0]), (name, key)
