@@ -56,3 +56,4 @@ dem:                                # a benchmark, not a result
   duration_s: 2.0
   dump_interval_s: 0.02
   timestep_fraction: 0.15
+  liner_maps: false                 # hood, spoon and trajectory tables only: no liner stress/wear or contact dumps (-15 % engine CPU, docs/benchmarks-dem.md)

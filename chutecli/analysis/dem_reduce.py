@@ -59,6 +59,8 @@ ENVELOPE_PERCENTILES = (1.0, 99.0)
 LAUNCH_WINDOW_M = 0.05
 #: A run whose lost mass exceeds this share of the inserted mass is flagged.
 LOST_TOLERANCE = 0.01
+#: What summary.json and ``chute dem analyse`` say of a run made with ``dem.liner_maps: false``.
+LINER_MAPS_OFF = "liner maps not computed (dem.liner_maps: false)"
 #: Fewest frames in which a steady window can be found from the flow.
 MIN_FRAMES_FOR_STEADY_WINDOW = 4
 #: A hoodless run's flow is measured through the level this far below the pulley's bottom [m].
@@ -141,6 +143,8 @@ class DemResult:
         }
         if self.liners is not None:
             out["liners"] = self.liners.summary()
+        elif not self.manifest.liner_maps:
+            out["liner_maps"] = LINER_MAPS_OFF
         if self.belt is not None:
             out["belt_load"] = self.belt.summary()
         for zone, t in self.tables.items():

@@ -215,6 +215,8 @@ def _analyse(directory: Path, steady_from_s: float | None = None) -> None:
     mb = result.mass_balance
     click.echo(f"  mass: inserted {mb['inserted_kg']:.3f} kg, in domain {mb['in_domain_kg']:.3f}, "
                f"delivered {mb['delivered_kg']:.3f}, lost {mb['lost_kg']:.4f}")
+    if "liner_maps" in s:
+        click.echo(f"  {s['liner_maps']}")
     for w in result.warnings:
         click.echo(f"  warning: {w}")
     click.echo(f"outputs in {directory}")

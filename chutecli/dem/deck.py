@@ -313,7 +313,7 @@ def deck_context(case: Case, meshes: dict[str, TriMesh], *, n_procs: int = 1) ->
             motion = ""
             comment = f"{section}, liner {liner} (wall friction {case.liner(liner).wall_friction:g})"
         mesh_entries.append(MeshEntry(name, f"meshes/{name}.stl", liner_type[liner], motion,
-                                      f"{comment}; {provenance[name]}", stressed=name in LINER_MESHES))
+                                      f"{comment}; {provenance[name]}", stressed=dem.liner_maps and name in LINER_MESHES))
 
     n_steps = int(round(dem.duration_s / dt))
     dump_every = max(1, int(round(dem.dump_interval_s / dt)))

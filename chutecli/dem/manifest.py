@@ -111,6 +111,9 @@ class RunManifest(BaseModel):
     wall_meshes: list[str] = Field(default_factory=list)
     #: Steps between the contact dump's samples.
     impact_every: Optional[int] = None
+    #: False when the case's ``dem.liner_maps`` left the liner stress, wear and contact dumps out
+    #: of the deck (the analysis then says "liner maps not computed"); True for every other run.
+    liner_maps: bool = True
     belt_radius_m: Optional[float] = Field(None, gt=0, allow_inf_nan=False)
     inclination_deg: Optional[float] = Field(None, allow_inf_nan=False)
     # bench runs

@@ -85,6 +85,7 @@ class TransferTemplate:
             liner_meshes=list(ctx["liner_meshes"]),
             wall_meshes=[m.id for m in ctx["meshes"]] if ctx["liner_meshes"] else [],
             impact_every=ctx["impact_every"] if ctx["liner_meshes"] else None,
+            liner_maps=c.dem.liner_maps,
             belt_radius_m=c.feed_conveyor.belt_radius_m,
             inclination_deg=c.feed_conveyor.inclination_deg,
             box_lo=tuple(ctx["box_lo"]),

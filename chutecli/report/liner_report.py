@@ -147,13 +147,15 @@ def liner_section(dem_summary: Optional[dict], dem_directory: Optional[Path], fl
     """What the template's liner section of one operating point shows; None when there is nothing."""
     liners = (dem_summary or {}).get("liners")
     belt = (dem_summary or {}).get("belt_load")
-    if not liners and not belt and not flow_loads:
+    not_computed = (dem_summary or {}).get("liner_maps")  # a run made with dem.liner_maps: false
+    if not liners and not belt and not flow_loads and not not_computed:
         return None
     png = None
     if liners and dem_directory is not None and (Path(dem_directory) / "liners.png").is_file():
         png = (Path(dem_directory) / "liners.png").read_bytes()
     return {
         "liners": liner_rows(liners, wear) if liners else [],
+        "not_computed": not_computed,
         "analytic": analytic_rows(flow_loads, liners),
         "contacts": contact_rows((liners or {}).get("contacts")),
         "contacts_window": None if not (liners or {}).get("contacts") else {

@@ -389,6 +389,13 @@ class DEM(_Section):
     rolling_model: Literal["epsd2", "cdt", "none"] = "epsd2"
     #: Quadratic air drag on every particle (terminal velocity from the material).
     air_drag: Flag = False
+    #: Liner maps: per-facet stress and Finnie wear of the hood's and spoon's liners
+    #: (``fix mesh/surface/stress``, ``dump mesh/vtk``) and the per-contact dump for their
+    #: impact-rate maps (``compute wall/gran/local``).  They change no force on a particle, and
+    #: cost 15-23 % of the engine's CPU and 8 % respectively (docs/benchmarks-dem.md); ``false``
+    #: leaves them out of the deck: the velocity tables, envelope and mass balance are the same,
+    #: ``liners.csv`` is not written and the analysis says "liner maps not computed".
+    liner_maps: Flag = True
     #: Cohesion energy density of the SJKR model [J/m^3]; 0 switches cohesion off.
     cohesion_energy_density_jm3: bounded(0, 1e8, "SJKR cohesion energy density [J/m^3]") = 0.0
     #: Speed of the stream leaving the pulley as a share of belt speed (belt slip), 0..1.

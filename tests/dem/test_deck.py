@@ -132,3 +132,29 @@ def test_belt_slip_slows_belt_pulley_and_insertion_alike(paper_case_dict):
     assert f"surface_vel {fmt(vb * math.cos(beta))} 0.0 {fmt(vb * math.sin(beta))}" in text
     r_b = paper_case_dict["feed_conveyor"]["pulley_diameter_m"] / 2 + paper_case_dict["feed_conveyor"]["belt_thickness_m"]
     assert f"omega {fmt(vb / r_b)}" in text
+
+
+def test_liner_maps_off_leaves_only_the_liner_tracking_out(paper_case_dict):
+    """``dem.liner_maps: false`` drops the stress/wear fixes, the liner and contact dumps (and the run
+    split for the contact window); every other line of the deck is the one rendered with them."""
+    on = render_deck(case_from_mapping(paper_case_dict, "x.yaml"))[0]
+    data = set_key(paper_case_dict, "dem", {"liner_maps": False})
+    text, _, ctx = render_deck(case_from_mapping(data, "x.yaml"))
+    assert "mesh/surface/stress" in on and "wall/gran/local" in on and "mesh/vtk" in on
+    for tracking in ("mesh/surface/stress", "wear finnie", "k_finnie", "wall/gran/local", "dump wall_contacts",
+                     "mesh/vtk", "liner_forces"):
+        assert tracking not in text, tracking
+    assert text.count(" upto") == 1 and on.count(" upto") == 2  # one run, not split for the contact window
+    assert ctx["liner_meshes"] == []
+    kept = [line for line in on.splitlines()
+            if not any(w in line for w in ("k_finnie", "wall_contacts", "liners_", "liner_forces"))
+            and not (line.endswith(" upto") and line != on.splitlines()[-1])
+            and not line.startswith(("# liners ", "# k_finnie", "# every particle-wall", "# dump", "    1 ",
+                                     "# mesh index", "# total force of the particles"))]
+    kept = [line.replace("mesh/surface/stress", "mesh/surface").replace(" wear finnie", "") for line in kept]
+    assert kept == text.splitlines()
+
+
+def test_liner_maps_must_be_a_flag(paper_case_dict):
+    with pytest.raises(CaseError, match="dem.liner_maps"):
+        case_from_mapping(set_key(paper_case_dict, "dem", {"liner_maps": "no"}), "x.yaml")
