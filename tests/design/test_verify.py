@@ -1,7 +1,8 @@
 """The pure parts of ``chute design --verify-dem``: which points run, at which coarse-graining.
 
-The DEM run itself is shown by the smoke brief cases/design/uow_rig_verify_smoke.yaml
-(docs/design.md records the run); at several minutes under load it is not a test.
+The DEM runs themselves are recorded (docs/design.md: the smoke brief's run in
+tests/data/design_verify_smoke/, the k = 1.5 run and its revision in tests/data/design_verify_k15/);
+at minutes of CPU each they are not tests.  The tests read their recorded tables and samples.
 """
 
 from __future__ import annotations
