@@ -74,6 +74,7 @@ EDGE_SHARE = 0.01
 #: Points of the refit's profile over the emulator's range.
 PROFILE_POINTS = 401
 PLAN = "resolve_plan.json"
+FAILURES = "resolve_failures.json"
 
 
 # ----------------------------------------------------------------------------- plan
@@ -268,9 +269,22 @@ def _execute(d: Diagnosis, out: Path, runs: list[PlannedRun], to_run: list[Plann
         return error
 
     errors = run_parallel(one, work, jobs, cancel, str(out))
+    failed = _read_failures(out)
     for (case_path, run_dir), e in zip(work, errors):
+        rel = str(Path(run_dir).relative_to(out))
+        failed.pop(rel, None)
         if e:
             say(f"{run_dir} failed: {e}")
+            failed[rel] = str(e).replace(run_dir + ": ", "")
+    (out / FAILURES).write_text(json.dumps(failed, indent=2) + "\n")
+
+
+def _read_failures(out: Path) -> dict:
+    """Why runs of the resolve folder failed (``resolve_failures.json``: run directory -> message)."""
+    try:
+        return json.loads((out / FAILURES).read_text())
+    except (OSError, ValueError):
+        return {}
 
 
 # ------------------------------------------------------------------------ emulator
@@ -331,12 +345,14 @@ def _responses(d: Diagnosis, out: Path, plan: dict) -> tuple[dict, dict, list[st
             base_pred[op.index] = d.obs.baseline.to_numpy().copy()
             tables[("baseline", op.index, None)] = op.dem
     runs = plan["runs"]
+    failures = _read_failures(out)
     for r in runs:
         directory = out / r["directory"]
         try:
             t = read_dem_results(directory)
         except CaseError as exc:
-            notes.append(f"{r['effect']} = {r['value']:.4g} at {d.ops[r['op']].label}: no DEM result ({exc.message})")
+            why = failures.get(r["directory"]) or exc.message
+            notes.append(f"{r['effect']} = {r['value']:.4g} at {d.ops[r['op']].label}: no DEM result ({why})")
             continue
         tables[(r["effect"], r["op"], float(r["value"]) if r["effect"] != "baseline" else None)] = t
         if r["effect"] == "baseline":
