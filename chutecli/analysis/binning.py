@@ -16,6 +16,12 @@ from chutecli.tables import Tracks, VelocityTable
 BIN_WIDTH_DEG = 5.0
 
 
+def bin_index(theta_deg, bin_width_deg: float = BIN_WIDTH_DEG) -> np.ndarray:
+    """The bin each angle [deg] falls in: bin i is centred on i x ``bin_width_deg`` [deg] and holds
+    (i - 1/2) w <= θ < (i + 1/2) w (the 45 deg bin of 5 deg holds 42.5 <= θ < 47.5)."""
+    return np.floor(np.asarray(theta_deg, dtype=float) / bin_width_deg + 0.5).astype(np.int64)
+
+
 class SpeedBins:
     """Speeds by angular bin, accumulated batch by batch (a DEM run frame by frame).
 
@@ -49,7 +55,7 @@ class SpeedBins:
         theta, speed = theta[keep], speed[keep]
         if not speed.size:
             return self
-        index, inverse = np.unique(np.floor(theta / self.bin_width_deg + 0.5).astype(np.int64), return_inverse=True)
+        index, inverse = np.unique(bin_index(theta, self.bin_width_deg), return_inverse=True)
         n = np.bincount(inverse).astype(float)
         mean = np.bincount(inverse, speed) / n
         m2 = np.bincount(inverse, (speed - mean[inverse]) ** 2)

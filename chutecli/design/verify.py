@@ -154,16 +154,15 @@ def batch_mean_interval(t_s, values, n_batches: int = EXIT_BATCHES) -> BatchMean
 def exit_bin_samples(table, samples: Optional[pd.DataFrame]) -> Optional[pd.DataFrame]:
     """The liner-layer samples (``id``, ``t_s``, ``theta_deg``, ``speed_mps``) of ``table``'s last
     populated bin (the bins of :class:`chutecli.analysis.binning.SpeedBins`, 5 deg wide)."""
-    from chutecli.analysis.binning import BIN_WIDTH_DEG
+    from chutecli.analysis.binning import BIN_WIDTH_DEG, bin_index
 
     if table is None or samples is None or samples.empty:
         return None
     ok = np.flatnonzero(table.valid & (table.n > 0))
     if not ok.size:
         return None
-    centre = float(table.theta_deg[ok[-1]])
-    index = np.floor(samples["theta_deg"].to_numpy(float) / BIN_WIDTH_DEG + 0.5) * BIN_WIDTH_DEG
-    return samples[np.isclose(index, centre)]
+    last = round(float(table.theta_deg[ok[-1]]) / BIN_WIDTH_DEG)
+    return samples[bin_index(samples["theta_deg"].to_numpy(float)) == last]
 
 
 def _spoon_exit(tables, samples: Optional[pd.DataFrame] = None) -> tuple[float, float, float, float, Optional[BatchMean]]:

@@ -292,7 +292,8 @@ STL_DIGITS = 9
 
 def _round_significant(x: NDArray[np.float64], digits: int) -> NDArray[np.float64]:
     """``x`` rounded to ``digits`` significant digits, as ``%.{digits}g`` prints and parses it."""
-    return np.array([float(f"%.{digits}g" % v) for v in x.ravel()]).reshape(x.shape)
+    spec = f"%.{digits}g"
+    return np.array([float(spec % v) for v in x.ravel().tolist()]).reshape(x.shape)
 
 
 #: One ASCII STL facet, as meshio 5.3's STL writer lays it out (``"{}".format`` of each float, which
@@ -305,9 +306,8 @@ def _ascii_stl_text(mesh: TriMesh, digits: int) -> str:
     """The ASCII STL of ``mesh`` with every coordinate and normal to ``digits`` significant digits: the
     bytes meshio's writer gives for :func:`_stl_mesh` (``tests/geometry/test_mesh.py`` compares them),
     without importing meshio (60 ms of CPU on every ``chute dem run``) or formatting numpy scalars."""
-    spec = f"%.{digits}g"
-    vertices = [float(spec % v) for v in mesh.vertices.ravel().tolist()]
-    normals = [float(spec % v) for v in mesh.normals.ravel().tolist()]
+    vertices = _round_significant(mesh.vertices, digits).ravel().tolist()
+    normals = _round_significant(mesh.normals, digits).ravel().tolist()
     facets = "".join(_STL_FACET % (*normals[3 * i:3 * i + 3], *vertices[9 * i:9 * i + 9]) for i in range(len(mesh)))
     return "solid\n" + facets + "endsolid\n"
 
